@@ -1,0 +1,1 @@
+"""garment_ops.dataset."""

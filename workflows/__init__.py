@@ -1,0 +1,1 @@
+"""Ray entrypoints (thin wrappers around garment_ops)."""
