@@ -1,1 +1,58 @@
-"""garment_ops.sketch."""
+"""Sketches of drapes: frontal line drawings of silhouette and folds.
+
+A designer enters the system through a sketch, so a drape is rendered as a
+line drawing: occluding contours, suggestive contours (DeCarlo et al. 2003)
+and boundary edges (hems, cuffs, openings), with hidden lines removed, drawn
+as anti-aliased black lines on white. Hand-drawn sketches are normalised to the
+same framing, line width and contrast; HOG descriptors compare sketches.
+
+Camera: orthographic, frontal, looking along +y (the body faces -y); image
+right = world +x (the model's left), image up = world +z.
+
+Framing rule (the same for rendered and hand-drawn sketches): uniform scale so
+that the bounding-box diagonal of the drawn lines spans ``fill * size`` pixels,
+centred in the image. It keeps every proportion a designer draws (a long skirt
+is a tall picture, a short one a wide, low one) and loses only absolute size,
+which a hand-drawn sketch cannot carry; see :mod:`garment_ops.sketch.strokes`.
+
+API (all pure; nothing runs at import)::
+
+    curvature(verts, faces) -> Curvature                 # per-vertex k1, k2, d1, d2, normals
+    extract_strokes(verts, faces, config) -> [Stroke]    # visible lines, world (x, z)
+    render_sketch(verts, faces, config, augment_seed=None) -> (S, S) float32, white = 1
+    augment_strokes(strokes, config, rng) -> (strokes, width_scale, blur)
+    normalize_user_sketch(image_or_path, config) -> (S, S) float32, white = 1
+    hog_descriptor(img) -> (6084,) float32 for 224 x 224;  hog_distance(a, b) -> float
+    save_png(img, path), load_png(path) -> (h, w) float32
+"""
+
+from .augment import augment_strokes, jitter_config
+from .config import AugmentConfig, SketchConfig
+from .curvature import Curvature, curvature
+from .hog import hog_descriptor, hog_distance
+from .io import SketchImageError, load_png, save_png
+from .render import VIEW, extract_strokes, render_sketch
+from .strokes import Stroke, draw_strokes, frame_strokes, frame_transform
+from .user import normalize_user_sketch
+
+__all__ = [
+    "AugmentConfig",
+    "Curvature",
+    "SketchConfig",
+    "SketchImageError",
+    "Stroke",
+    "VIEW",
+    "augment_strokes",
+    "curvature",
+    "draw_strokes",
+    "extract_strokes",
+    "frame_strokes",
+    "frame_transform",
+    "hog_descriptor",
+    "hog_distance",
+    "jitter_config",
+    "load_png",
+    "normalize_user_sketch",
+    "render_sketch",
+    "save_png",
+]

@@ -1,0 +1,85 @@
+"""The sketch configuration: one frozen dataclass that a dataset stores.
+
+Everything that changes what a sketch looks like lives here: image size, line
+width, the scale-free contour thresholds, the framing rule's parameters and the
+ranges of the seeded augmentation. ``dataclasses.asdict(config)`` is plain JSON.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from garment_ops.errors import GarmentError
+
+__all__ = ["AugmentConfig", "SketchConfig"]
+
+
+@dataclass(frozen=True)
+class AugmentConfig:
+    """Ranges of the seeded augmentation (each sketch draws its values uniformly).
+
+    Lengths are in output pixels of a ``SketchConfig.size`` image.
+    """
+
+    drop_short_px: tuple[float, float] = (2.0, 14.0)
+    """Strokes shorter than a threshold drawn from this range are dropped."""
+    drop_fraction: float = 0.08
+    """Probability that any other stroke shorter than 40 px is dropped too."""
+    smooth_px: tuple[float, float] = (0.0, 2.5)
+    """Gaussian smoothing of each stroke's points along its length (sigma, px)."""
+    wobble_px: tuple[float, float] = (0.0, 1.2)
+    """Amplitude of a slow sideways wobble of each stroke (px), like a hand's tremor."""
+    width_scale: tuple[float, float] = (0.6, 1.8)
+    """Factor on ``SketchConfig.line_width`` for the whole sketch."""
+    width_variation: float = 0.35
+    """Relative variation of line width between and along strokes (pressure)."""
+    blur_px: tuple[float, float] = (0.0, 1.0)
+    """Gaussian blur sigma of the finished image (px)."""
+    threshold_jitter: float = 0.5
+    """Suggestive-contour thresholds are multiplied by exp(U(-j, j))."""
+
+
+@dataclass(frozen=True)
+class SketchConfig:
+    """How a mesh becomes a sketch, and how a user sketch is normalised.
+
+    Camera: orthographic, frontal, looking along +y (the body faces -y);
+    image right is world +x, image up is world +z.
+    """
+
+    size: int = 224
+    """Output image side in pixels (square)."""
+    line_width: float = 2.0
+    """Stroke width in output pixels (round caps and joints)."""
+    fill: float = 0.85
+    """Framing: the diagonal of the drawing's bounding box spans ``fill * size`` px."""
+    sc_threshold: float = 0.4
+    """Suggestive contours need ``D_w kr * L**2 > sc_threshold`` (L: projected bbox diagonal)."""
+    sc_min_angle_deg: float = 15.0
+    """Suggestive contours need the angle between normal and view above this (not head-on)."""
+    contours: bool = True
+    """Draw occluding contours (zero set of n.v)."""
+    suggestive: bool = True
+    """Draw suggestive contours."""
+    boundaries: bool = True
+    """Draw boundary edges (hems, cuffs, openings)."""
+    min_stroke_px: float = 2.0
+    """Visible stroke pieces shorter than this (output px) are dropped."""
+    zbuffer_scale: int = 2
+    """The depth buffer for hidden lines has ``zbuffer_scale * size`` pixels a side."""
+    supersample: int = 4
+    """Lines are drawn at this many times the output size and box-filtered down."""
+    blur_px: float = 0.0
+    """Gaussian blur sigma of the finished (unaugmented) image, px."""
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+    """Ranges for ``augment_seed`` rendering."""
+
+    def __post_init__(self) -> None:
+        if not (16 <= int(self.size) <= 4096):
+            raise GarmentError(f"sketch size must be in [16, 4096] px, got {self.size}")
+        if not (0.1 <= self.line_width <= 32):
+            raise GarmentError(f"line width must be in [0.1, 32] px, got {self.line_width}")
+        if not (0.1 <= self.fill <= 1.0):
+            raise GarmentError(f"fill must be in [0.1, 1], got {self.fill}")
+        if self.zbuffer_scale < 1 or self.supersample < 1:
+            raise GarmentError("zbuffer_scale and supersample must be >= 1")

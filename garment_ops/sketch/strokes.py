@@ -1,0 +1,141 @@
+"""Strokes, the framing rule and anti-aliased line drawing.
+
+The framing rule (one rule for rendered and hand-drawn sketches)
+-----------------------------------------------------------------
+Uniform scale, no rotation, no stretch: the bounding box of all stroke centre
+lines is scaled so that its **diagonal** spans ``fill * size`` pixels, and its
+centre is put at the image centre. The same function frames a rendered drape
+(strokes in metres) and a normalised user sketch (strokes in input pixels).
+
+Why: a user's sketch has no physical scale, so any rule shared by both kinds of
+input can only keep what is scale-free, namely proportions. This rule keeps all
+of them: a long skirt is a tall, narrow picture, a short one is a wide, low one;
+the ratio of hem to waist width and the height of a fold on the garment are
+kept. The diagonal (rather than the height or the width) never lets a very tall
+or very wide garment leave the image, and unlike ``max(w, h)`` it changes
+smoothly as the garment's proportions change, which suits a learned encoder.
+What is lost: absolute size (a garment and the same garment scaled up on a
+larger body give the same picture) - that information is in the body and
+pattern parameters, and a designer's sketch cannot carry it anyway. The
+alternatives considered: a fixed pixels-per-metre scale keeps absolute size
+for rendered drapes but has no counterpart for a user's sketch; a
+bounding-box-height rule crops wide garments and makes all lengths look alike.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from PIL import Image, ImageDraw
+
+from garment_ops.errors import GarmentError
+
+from .config import SketchConfig
+
+__all__ = ["Stroke", "frame_transform", "frame_strokes", "draw_strokes", "stroke_length"]
+
+
+@dataclass(frozen=True)
+class Stroke:
+    """An open or closed polyline.
+
+    points: (m, 2) float64; in world units (x right, z up) before framing, in
+    image pixels (col, row; row 0 at the top) after. kind: "contour",
+    "suggestive", "boundary" or "user". width: optional (m,) line width per
+    point in output pixels (None: ``SketchConfig.line_width``).
+    """
+
+    points: np.ndarray
+    kind: str
+    width: np.ndarray | None = None
+
+
+def stroke_length(points: np.ndarray) -> float:
+    """Polyline length of ``points`` (m, 2)."""
+    if len(points) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+
+def frame_transform(lo: np.ndarray, hi: np.ndarray, config: SketchConfig, y_up: bool = True, size: float | None = None) -> tuple[float, np.ndarray]:
+    """The framing similarity for a bounding box ``[lo, hi]`` (each (2,)).
+
+    Returns ``(s, t)`` with pixel = ``s * (x, -y) + t`` for y-up input (or
+    ``s * (x, y) + t`` when ``y_up`` is False). ``size`` overrides
+    ``config.size`` (e.g. for a supersampled buffer).
+    """
+    side = float(config.size if size is None else size)
+    lo = np.asarray(lo, dtype=np.float64)
+    hi = np.asarray(hi, dtype=np.float64)
+    diag = float(np.hypot(*(hi - lo)))
+    if not np.isfinite(diag) or diag <= 0:
+        raise GarmentError("the drawing has no extent (all its lines lie in one point)")
+    s = config.fill * side / diag
+    c = 0.5 * (lo + hi)
+    if y_up:
+        c = np.array([c[0], -c[1]])
+    t = np.array([0.5 * side, 0.5 * side]) - s * c
+    return s, t
+
+
+def frame_strokes(strokes: list[Stroke], config: SketchConfig, y_up: bool = True) -> list[Stroke]:
+    """Apply the framing rule to ``strokes`` (their joint bounding box)."""
+    if not strokes:
+        raise GarmentError("nothing to draw: no visible lines")
+    allp = np.concatenate([st.points for st in strokes])
+    s, t = frame_transform(allp.min(axis=0), allp.max(axis=0), config, y_up=y_up)
+    flip = np.array([1.0, -1.0]) if y_up else np.array([1.0, 1.0])
+    return [Stroke(st.points * flip * s + t, st.kind, st.width) for st in strokes]
+
+
+def draw_strokes(strokes: list[Stroke], config: SketchConfig, width_scale: float = 1.0) -> np.ndarray:
+    """Draw framed strokes as black anti-aliased lines on white.
+
+    Lines are drawn with round caps and joints at ``config.supersample`` times
+    the output size and box-filtered down. Returns (size, size) float32 in
+    [0, 1], white = 1.
+    """
+    ss = int(config.supersample)
+    side = int(config.size) * ss
+    img = Image.new("L", (side, side), 255)
+    draw = ImageDraw.Draw(img)
+    base = config.line_width * width_scale
+    for st in strokes:
+        if len(st.points) == 0:
+            continue
+        keep = _decimate(st.points, 1.5)
+        p = st.points[keep] * ss - 0.5  # PIL puts integer coordinates at pixel centres
+        if st.width is None:
+            _polyline(draw, p, base * ss)
+        else:
+            wid = st.width[keep] * width_scale * ss
+            # Piecewise-constant width in short runs, joined by round caps.
+            step = 4
+            for a in range(0, max(len(p) - 1, 1), step):
+                b = min(a + step, len(p) - 1)
+                _polyline(draw, p[a : b + 1], float(wid[a : b + 1].mean()))
+    small = img.reduce(ss) if ss > 1 else img
+    return np.asarray(small, dtype=np.float32) / 255.0
+
+
+def _decimate(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Indices of points about ``spacing`` px apart along a polyline (ends kept)."""
+    if len(points) <= 2:
+        return np.arange(len(points))
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    bins = np.floor(arc / spacing).astype(np.int64)
+    first = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
+    if first[-1] != len(points) - 1:
+        first = np.r_[first, len(points) - 1]
+    return first
+
+
+def _polyline(draw: ImageDraw.ImageDraw, p: np.ndarray, width: float) -> None:
+    r = 0.5 * width
+    if width < 1.0:
+        width, r = 1.0, 0.5
+    if len(p) >= 2:
+        draw.line([tuple(q) for q in p.tolist()], fill=0, width=int(round(width)), joint="curve")
+    for q in (p[0], p[-1]):
+        draw.ellipse([q[0] - r, q[1] - r, q[0] + r, q[1] + r], fill=0)

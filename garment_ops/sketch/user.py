@@ -1,0 +1,215 @@
+"""Normalising a hand-drawn sketch to the look of a rendered one.
+
+Any size, PNG or JPEG, coloured or transparent background, thick or thin
+strokes: the strokes are separated from the background, thinned to their centre
+lines, and redrawn with the same framing rule (:mod:`~garment_ops.sketch.strokes`),
+line width and contrast as a rendered sketch. An image that is empty, that
+looks like a photo rather than a line drawing, or a file that is not an image
+raises :class:`~garment_ops.sketch.io.SketchImageError`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .config import SketchConfig
+from .contours import chain
+from .io import SketchImageError, open_image
+from .strokes import Stroke, draw_strokes, frame_strokes, stroke_length
+
+__all__ = ["ink_map", "normalize_user_sketch", "skeleton_strokes"]
+
+MAX_SIDE = 1024
+"""Larger inputs are reduced (keeping every stroke pixel) before thinning."""
+MIN_CONTRAST = 0.2
+"""Strokes must differ from the background by at least this (0..1 colour distance)."""
+MAX_INK_FRACTION = 0.25
+"""More ink than this fraction of the image is not a line drawing."""
+
+
+def _to_rgb_alpha(image) -> tuple[np.ndarray, np.ndarray | None]:
+    """(h, w, 3) float in [0, 1] and an optional (h, w) alpha in [0, 1]."""
+    from PIL import Image
+
+    if isinstance(image, (str, Path)):
+        image = open_image(image)
+    if isinstance(image, Image.Image):
+        has_alpha = image.mode in ("RGBA", "LA", "PA") or (image.mode == "P" and "transparency" in image.info)
+        im = image.convert("RGBA" if has_alpha else "RGB")
+        a = np.asarray(im, dtype=np.float32) / 255.0
+    else:
+        a = np.asarray(image)
+        if a.dtype == np.uint8:
+            a = a.astype(np.float32) / 255.0
+        a = a.astype(np.float32)
+        if a.ndim == 2:
+            a = np.repeat(a[..., None], 3, axis=2)
+        if a.ndim != 3 or a.shape[2] not in (3, 4):
+            raise SketchImageError(f"an image array must be (h, w), (h, w, 3) or (h, w, 4), got {a.shape}")
+        has_alpha = a.shape[2] == 4
+    if a.shape[0] < 8 or a.shape[1] < 8:
+        raise SketchImageError(f"the image is too small ({a.shape[1]}x{a.shape[0]} px)")
+    if not np.all(np.isfinite(a)):
+        raise SketchImageError("the image contains NaN or infinite values")
+    if has_alpha:
+        return a[..., :3], a[..., 3]
+    return a[..., :3], None
+
+
+def ink_map(image) -> np.ndarray:
+    """Stroke strength (h, w) float32 in [0, 1]: 0 background, 1 strongest ink.
+
+    The background colour is the median of the image border; strength is the
+    largest per-channel difference from it. A transparent background counts as
+    background whatever its stored colour; where alpha carries the drawing
+    (opaque strokes on a transparent canvas), alpha is the strength.
+    """
+    rgb, alpha = _to_rgb_alpha(image)
+    if alpha is not None:
+        transparent = alpha < 0.5
+        if transparent.mean() > 0.5:
+            # Strokes drawn on a transparent canvas: opacity is the ink.
+            return alpha.astype(np.float32)
+        white = np.ones_like(rgb)
+        rgb = rgb * alpha[..., None] + white * (1.0 - alpha[..., None])
+    h, w = rgb.shape[:2]
+    m = max(1, min(h, w) // 50)
+    border = np.concatenate(
+        [rgb[:m].reshape(-1, 3), rgb[-m:].reshape(-1, 3), rgb[:, :m].reshape(-1, 3), rgb[:, -m:].reshape(-1, 3)]
+    )
+    bg = np.median(border, axis=0)
+    return np.max(np.abs(rgb - bg), axis=2).astype(np.float32)
+
+
+def _binarize(strength: np.ndarray) -> np.ndarray:
+    from skimage.filters import threshold_otsu
+
+    peak = float(np.percentile(strength, 99.95))
+    if peak < MIN_CONTRAST:
+        raise SketchImageError("no strokes found: the image is empty or has no contrast between lines and background")
+    thr = float(threshold_otsu(strength))
+    thr = min(max(thr, 0.5 * MIN_CONTRAST), 0.6 * peak)
+    ink = strength > thr
+    frac = float(ink.mean())
+    if frac > MAX_INK_FRACTION:
+        raise SketchImageError(
+            f"this looks like a photo or a filled picture, not a line drawing ({100 * frac:.0f} % of the image is ink)"
+        )
+    return ink
+
+
+def _check_line_drawing(ink: np.ndarray, skel: np.ndarray) -> None:
+    from scipy.ndimage import label
+
+    lab, n = label(ink, structure=np.ones((3, 3)))
+    if n == 0 or skel.sum() == 0:
+        raise SketchImageError("no strokes found: the image is empty")
+    sizes = np.bincount(lab.ravel())[1:]
+    specks = int(np.sum(sizes <= 4))
+    if n > 300 and specks > 0.5 * n:
+        raise SketchImageError(
+            f"this looks like a photo or noise, not a line drawing ({n} separate specks of ink)"
+        )
+    width = ink.sum() / max(skel.sum(), 1)
+    if width > 0.08 * float(np.hypot(*ink.shape)):
+        raise SketchImageError("this looks like a filled shape or photo, not a line drawing (strokes too wide)")
+
+
+def _reduce_keep_ink(ink: np.ndarray) -> tuple[np.ndarray, int]:
+    f = int(np.ceil(max(ink.shape) / MAX_SIDE))
+    if f <= 1:
+        return ink, 1
+    h, w = ink.shape
+    hp, wp = -(-h // f) * f, -(-w // f) * f
+    pad = np.zeros((hp, wp), dtype=bool)
+    pad[:h, :w] = ink
+    return pad.reshape(hp // f, f, wp // f, f).any(axis=(1, 3)), f
+
+
+def skeleton_strokes(ink: np.ndarray, min_speck_px: int = 3) -> list[Stroke]:
+    """Centre-line polylines of a binary ink mask (h, w), in pixel coordinates.
+
+    Specks of ink with at most ``min_speck_px`` pixels are ignored (scanner or
+    JPEG noise). Points are (col, row) of pixel centres, row 0 at the top.
+    """
+    from scipy.ndimage import gaussian_filter1d, label
+    from skimage.morphology import skeletonize
+
+    lab, n = label(ink, structure=np.ones((3, 3)))
+    if n:
+        sizes = np.bincount(lab.ravel())
+        small = sizes <= min_speck_px
+        small[0] = False
+        ink = ink & ~small[lab]
+    skel = skeletonize(ink)
+    _check_line_drawing(ink, skel)
+    h, w = skel.shape
+    rr, cc = np.nonzero(skel)
+    idx = np.full(skel.shape, -1, dtype=np.int64)
+    idx[rr, cc] = np.arange(len(rr))
+    a_list, b_list = [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        r2, c2 = rr + dr, cc + dc
+        ok = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < w)
+        j = np.full(len(rr), -1, dtype=np.int64)
+        j[ok] = idx[r2[ok], c2[ok]]
+        m = j >= 0
+        if dr == 1 and dc != 0:
+            # Skip a diagonal step where a 4-connected path already joins the pixels.
+            via1 = np.zeros(len(rr), dtype=bool)
+            via2 = np.zeros(len(rr), dtype=bool)
+            o1 = ok & (rr + 1 < h)
+            via1[o1] = skel[(rr + 1)[o1], cc[o1]]
+            c3 = cc + dc
+            o2 = (c3 >= 0) & (c3 < w)
+            via2[o2] = skel[rr[o2], c3[o2]]
+            m &= ~(via1 | via2)
+        a_list.append(np.flatnonzero(m))
+        b_list.append(j[m])
+    a = np.concatenate(a_list)
+    b = np.concatenate(b_list)
+    pts = np.stack([cc + 0.5, rr + 0.5], axis=1).astype(np.float64)
+    deg = np.bincount(np.concatenate([a, b]), minlength=len(rr))
+    # Spurs: short branches from a junction to a free end, left by thinning
+    # thick or ragged strokes. Shorter than about one stroke width: dropped.
+    spur = 1.5 * float(ink.sum()) / max(len(rr), 1) + 2.0
+    strokes = []
+    for segs, fwd in chain(a, b):
+        nodes = [a[s] if f else b[s] for s, f in zip(segs, fwd)]
+        nodes.append(b[segs[-1]] if fwd[-1] else a[segs[-1]])
+        d0, d1 = deg[nodes[0]], deg[nodes[-1]]
+        q = pts[nodes]
+        if ((d0 == 1 and d1 >= 3) or (d1 == 1 and d0 >= 3)) and stroke_length(q) < spur:
+            continue
+        if len(q) >= 5:  # soften the pixel staircase of the skeleton
+            closed = nodes[0] == nodes[-1]
+            q = gaussian_filter1d(q, 1.0, axis=0, mode="wrap" if closed else "nearest")
+        strokes.append(Stroke(q, "user"))
+    # Isolated single skeleton pixels (dots) become one-point strokes.
+    lonely = np.flatnonzero(deg == 0)
+    strokes.extend(Stroke(pts[[i]], "user") for i in lonely.tolist())
+    return strokes
+
+
+def normalize_user_sketch(image, config: SketchConfig = SketchConfig()) -> np.ndarray:
+    """A hand-drawn sketch in the framing, line width and contrast of rendered ones.
+
+    image: a path (PNG, JPEG or anything PIL reads), a PIL image, or an array
+    (h, w), (h, w, 3) or (h, w, 4) (uint8 or float in [0, 1]). Dark-on-light and
+    coloured strokes on any uniform background, or opaque strokes on a
+    transparent background. Returns (size, size) float32 in [0, 1], white = 1.
+    Raises :class:`SketchImageError` for a non-image, an empty or photo-like image.
+    """
+    from scipy.ndimage import gaussian_filter
+
+    strength = ink_map(image)
+    # A light blur evens out JPEG ringing and ragged edges before thresholding.
+    sigma = 0.6 * max(1.0, max(strength.shape) / 512)
+    ink = _binarize(gaussian_filter(strength, sigma))
+    ink, factor = _reduce_keep_ink(ink)
+    strokes = skeleton_strokes(ink)
+    if not strokes:
+        raise SketchImageError("no strokes found: the image is empty")
+    return draw_strokes(frame_strokes(strokes, config, y_up=False), config)
