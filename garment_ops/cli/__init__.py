@@ -17,9 +17,10 @@ from garment_ops.errors import GarmentError
 
 from . import body as _body
 from . import patterns as _patterns
+from . import sketch as _sketch
 
 # The explicit registry of subcommand modules (no lookups by string).
-COMMAND_MODULES = (_patterns, _body)
+COMMAND_MODULES = (_patterns, _body, _sketch)
 
 
 def build_parser() -> argparse.ArgumentParser:
