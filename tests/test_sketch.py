@@ -1,0 +1,250 @@
+"""Sketch rendering on analytic meshes with known answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from garment_ops.errors import GarmentError, MeshError
+from garment_ops.sketch import (
+    SketchConfig,
+    curvature,
+    extract_strokes,
+    frame_transform,
+    hog_descriptor,
+    hog_distance,
+    render_sketch,
+)
+from garment_ops.sketch.shapes import fold_cylinder, rotate_x, skirt, sphere, torus, tube
+
+CFG = SketchConfig()
+
+
+def dark(img, level=0.5):
+    """(k, 2) (col, row) pixel centres darker than ``level``."""
+    r, c = np.nonzero(img < level)
+    return np.stack([c + 0.5, r + 0.5], axis=1)
+
+
+def pixel_transform(verts, faces, config=CFG):
+    """World (x, z) -> pixel (col, row) exactly as the renderer frames its strokes."""
+    pts = np.concatenate([st.points for st in extract_strokes(verts, faces, config)])
+    s, t = frame_transform(pts.min(axis=0), pts.max(axis=0), config)
+    return lambda xz: np.stack([s * xz[:, 0] + t[0], -s * xz[:, 1] + t[1]], axis=1)
+
+
+def near(points, targets, tol):
+    """For each point, whether some target lies within ``tol`` px."""
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(targets).query(points)
+    return d <= tol
+
+
+def test_curvature_sphere_and_cylinder():
+    v, f = sphere(2.0, 48)
+    c = curvature(v, f)
+    assert np.median(c.k1) == pytest.approx(0.5, rel=0.08)
+    assert np.median(c.k2) == pytest.approx(0.5, rel=0.08)
+    # Outward normals on a sphere point away from the centre.
+    assert np.all(np.einsum("ij,ij->i", c.normals, v) > 0)
+    v, f = tube(0.25, 1.0, n_around=96, n_along=30)
+    c = curvature(v, f)
+    interior = (v[:, 2] < -0.1) & (v[:, 2] > -0.9)
+    assert np.median(c.k1[interior]) == pytest.approx(4.0, rel=0.03)
+    assert np.abs(np.median(c.k2[interior])) < 0.05
+    # The principal direction of k1 runs around the tube (horizontal).
+    assert np.median(np.abs(c.d1[interior, 2])) < 0.05
+
+
+def test_sphere_gives_its_silhouette_and_no_suggestive_contours():
+    v, f = sphere(0.3, 40)
+    kinds = {st.kind for st in extract_strokes(v, f)}
+    assert kinds == {"contour"}
+    img = render_sketch(v, f)
+    assert img.shape == (224, 224) and img.dtype == np.float32
+    assert img.min() < 0.1 and img.max() == pytest.approx(1.0)
+    px = dark(img)
+    to_px = pixel_transform(v, f)
+    centre = to_px(np.zeros((1, 2)))[0]
+    radius = (to_px(np.array([[0.3, 0.0]])) - centre)[0, 0]
+    r = np.linalg.norm(px - centre, axis=1)
+    assert np.all(np.abs(r - radius) <= 2.0)
+    # The whole circle is drawn (no hidden-line gaps on the silhouette).
+    ang = np.arctan2(px[:, 1] - centre[1], px[:, 0] - centre[0])
+    hist, _ = np.histogram(ang, bins=180, range=(-np.pi, np.pi))
+    assert np.all(hist > 0)
+
+
+def test_torus_gives_outer_silhouette_and_inner_contour():
+    major, minor = 1.0, 0.35
+    v, f = torus(major, minor)
+    kinds = [st.kind for st in extract_strokes(v, f)]
+    assert set(kinds) == {"contour"}
+    img = render_sketch(v, f)
+    px = dark(img)
+    to_px = pixel_transform(v, f)
+    centre = to_px(np.zeros((1, 2)))[0]
+    scale = (to_px(np.array([[1.0, 0.0]])) - centre)[0, 0]
+    r = np.linalg.norm(px - centre, axis=1)
+    outer = np.abs(r - (major + minor) * scale) <= 2.0
+    inner = np.abs(r - (major - minor) * scale) <= 2.0
+    assert np.all(outer | inner)
+    for ring in (outer, inner):
+        ang = np.arctan2(px[ring, 1] - centre[1], px[ring, 0] - centre[0])
+        hist, _ = np.histogram(ang, bins=90, range=(-np.pi, np.pi))
+        assert np.all(hist > 0)
+
+
+def _fold_inflections(k, radius, amp, phase, min_angle_deg):
+    """World x of the inflections of r = R + a cos(k (theta - phase)) seen from -y."""
+    th = np.linspace(-np.pi, 0.0, 200001)  # the front half (y < 0)
+    r = radius + amp * np.cos(k * (th - phase))
+    dr = -amp * k * np.sin(k * (th - phase))
+    ddr = -amp * k * k * np.cos(k * (th - phase))
+    kappa = r * r + 2 * dr * dr - r * ddr  # sign of the cross-section curvature
+    x, y = r * np.cos(th), r * np.sin(th)
+    tx, ty = dr * np.cos(th) - r * np.sin(th), dr * np.sin(th) + r * np.cos(th)
+    nx, ny = ty, -tx  # outward for counter-clockwise theta
+    ndv = -ny / np.hypot(nx, ny)
+    zc = np.flatnonzero(np.sign(kappa[1:]) != np.sign(kappa[:-1]))
+    ok = (ndv[zc] > 0.05) & (ndv[zc] < np.cos(np.deg2rad(min_angle_deg)))
+    return x[zc[ok]]
+
+
+def test_fold_cylinder_gives_fold_lines_at_the_folds():
+    k, radius, amp, phase = 8, 0.2, 0.03, -np.pi / 2
+    v, f = fold_cylinder(k=k, radius=radius, amplitude=amp, phase=phase)
+    strokes = extract_strokes(v, f)
+    sugg = [st for st in strokes if st.kind == "suggestive"]
+    assert len(sugg) >= 4
+    expected = _fold_inflections(k, radius, amp, phase, CFG.sc_min_angle_deg)
+    central = expected[np.abs(expected) < 0.6 * radius]
+    assert len(central) >= 4
+    to_px = pixel_transform(v, f)
+    img = render_sketch(v, f)
+    row = img.shape[0] // 2
+    cols = np.flatnonzero(img[row] < 0.5) + 0.5
+    exp_px = to_px(np.stack([central, np.zeros_like(central)], axis=1))[:, 0]
+    # Every central fold inflection is drawn, within 2 px, on the middle row...
+    assert np.all(near(exp_px[:, None], cols[:, None], 2.0))
+    # ...and every suggestive stroke there lies on a predicted fold line.
+    xs = np.array([np.median(st.points[:, 0]) for st in sugg])
+    xs = xs[np.abs(xs) < 0.6 * radius]
+    fold_px = to_px(np.stack([xs, np.zeros_like(xs)], axis=1))[:, 0]
+    all_px = to_px(np.stack([expected, np.zeros_like(expected)], axis=1))[:, 0]
+    assert np.all(near(fold_px[:, None], all_px[:, None], 2.0))
+    # The lines run the height of the cylinder (vertical folds).
+    for st in sugg:
+        assert np.ptp(st.points[:, 1]) > 0.8 * 0.5
+
+
+def test_far_side_of_a_tilted_open_tube_is_hidden():
+    radius, height, tilt = 0.2, 0.5, 25.0
+    v0, f = tube(radius, height, n_around=96, n_along=30)
+    v = rotate_x(v0, tilt)  # the top tilts away: the bottom opening faces the camera
+    img = render_sketch(v, f)
+    to_px = pixel_transform(v, f)
+    px = dark(img)
+    th = np.linspace(-np.pi, np.pi, 721)
+    central = np.abs(np.cos(th)) < 0.7
+
+    def rim(z):
+        p = np.stack([radius * np.cos(th), radius * np.sin(th), np.full_like(th, z)], axis=1)
+        q = rotate_x(p, tilt)
+        return to_px(q[:, [0, 2]])
+
+    top, bottom = rim(0.0), rim(-height)
+    near_half = np.sin(th) < 0
+    far_top = top[central & ~near_half]
+    # The far half of the top rim lies behind the tube's front wall: no ink there.
+    assert not np.any(near(far_top, px, 1.5))
+    # The near half of the top rim is drawn, and the whole bottom rim, whose far
+    # half is the inside of the tube seen through the opening.
+    assert np.mean(near(top[central & near_half], px, 1.5)) > 0.98
+    assert np.mean(near(bottom[central], px, 1.5)) > 0.98
+
+
+def test_two_sided_orientation_does_not_matter():
+    v, f = skirt(seed=1)
+    a = render_sketch(v, f)
+    b = render_sketch(v, f[:, ::-1].copy())
+    assert np.abs(a - b).max() < 1e-6
+
+
+@pytest.mark.parametrize("scale", [0.01, 7.5])
+def test_scaling_and_moving_a_mesh_does_not_change_its_sketch(scale):
+    v, f = skirt(seed=2)
+    a = render_sketch(v, f)
+    b = render_sketch(v * scale + np.array([3.0, -2.0, 1.0]), f)
+    assert np.mean(np.abs(a - b)) < 1e-3
+    assert np.mean(np.abs(a - b) > 0.25) < 1e-3
+
+
+def test_same_seed_same_augmented_sketch():
+    v, f = skirt(seed=3)
+    a = render_sketch(v, f, augment_seed=11)
+    b = render_sketch(v, f, augment_seed=11)
+    c = render_sketch(v, f, augment_seed=12)
+    plain = render_sketch(v, f)
+    assert np.array_equal(a, b)
+    assert np.abs(a - c).mean() > 1e-3
+    assert np.abs(a - plain).mean() > 1e-3
+    for img in (a, c):
+        assert img.shape == (224, 224) and img.min() < 0.5 and 0.0 <= img.min() and img.max() <= 1.0
+
+
+def test_framing_keeps_proportions_long_and_short_skirts_differ():
+    long_v, long_f = skirt(length=0.9, hem=0.32, seed=0)
+    short_v, short_f = skirt(length=0.35, hem=0.22, seed=0)
+    a, b = render_sketch(long_v, long_f), render_sketch(short_v, short_f)
+
+    def box(img):
+        p = dark(img)
+        return p.min(axis=0), p.max(axis=0)
+
+    (alo, ahi), (blo, bhi) = box(a), box(b)
+    aspect_a = (ahi[1] - alo[1]) / (ahi[0] - alo[0])
+    aspect_b = (bhi[1] - blo[1]) / (bhi[0] - blo[0])
+    assert aspect_a > 1.5 * aspect_b
+    # Both obey the rule: bbox diagonal = fill * size (+ line width), centred.
+    for lo, hi in ((alo, ahi), (blo, bhi)):
+        assert np.hypot(*(hi - lo)) == pytest.approx(CFG.fill * CFG.size, abs=CFG.line_width + 1.5)
+        assert np.allclose(0.5 * (lo + hi), CFG.size / 2, atol=1.5)
+    assert hog_distance(a, b) > 1.0
+
+
+def test_config_size_and_line_width():
+    v, f = sphere(1.0, 24)
+    thin = render_sketch(v, f, SketchConfig(size=128, line_width=1.0))
+    thick = render_sketch(v, f, SketchConfig(size=128, line_width=4.0))
+    assert thin.shape == (128, 128)
+    ratio = (1 - thick).sum() / (1 - thin).sum()
+    assert 3.0 < ratio < 5.0
+    with pytest.raises(GarmentError):
+        SketchConfig(size=4)
+
+
+def test_hog_descriptor():
+    v, f = sphere(1.0, 24)
+    img = render_sketch(v, f)
+    d = hog_descriptor(img)
+    assert d.shape == (6084,) and d.dtype == np.float32
+    assert hog_distance(img, img) == 0.0
+    assert hog_distance(d, hog_descriptor(render_sketch(*torus()))) > 0.5
+    with pytest.raises(GarmentError):
+        hog_descriptor(np.zeros((10, 10, 3)))
+
+
+@pytest.mark.parametrize(
+    "verts,faces",
+    [
+        (np.zeros((0, 3)), np.zeros((0, 3), int)),
+        (np.array([[0, 0, 0], [1, 0, 0], [0, 0, np.nan]]), np.array([[0, 1, 2]])),
+        (np.eye(3), np.array([[0, 1, 3]])),
+        (np.eye(3), np.array([[0, 1]])),
+    ],
+)
+def test_bad_meshes_raise_mesh_error(verts, faces):
+    with pytest.raises(MeshError):
+        render_sketch(verts, faces)

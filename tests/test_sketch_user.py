@@ -1,0 +1,141 @@
+"""Normalising hand-drawn sketches: same framing, line width and contrast as rendered ones."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+from PIL import Image, ImageDraw
+
+from garment_ops.sketch import (
+    SketchConfig,
+    SketchImageError,
+    extract_strokes,
+    frame_strokes,
+    normalize_user_sketch,
+    render_sketch,
+)
+from garment_ops.sketch.shapes import skirt
+
+CFG = SketchConfig()
+
+
+@pytest.fixture(scope="module")
+def rendered():
+    v, f = skirt(seed=4)
+    strokes = frame_strokes(extract_strokes(v, f, CFG), CFG)
+    return render_sketch(v, f, CFG), strokes
+
+
+def hand_drawn(strokes, canvas, scale, offset, width, ink, background, mode="RGB", jpeg=None, jitter=0.0, seed=0):
+    """Redraw framed strokes with PIL like a person would: another size, pen and paper."""
+    rng = np.random.default_rng(seed)
+    im = Image.new(mode, canvas, background)
+    d = ImageDraw.Draw(im)
+    for st in strokes:
+        p = st.points * scale + np.asarray(offset)
+        if jitter:
+            p = p + rng.normal(0, jitter, size=2)  # each stroke slightly displaced
+        d.line([tuple(q) for q in p.tolist()], fill=ink, width=width, joint="curve")
+    if jpeg:
+        buf = io.BytesIO()
+        im.convert("RGB").save(buf, format="JPEG", quality=jpeg)
+        buf.seek(0)
+        im = Image.open(buf)
+    return im
+
+
+def stats(img):
+    """Line width (ink per skeleton length), ink bounding box and ink mass."""
+    from skimage.morphology import skeletonize
+
+    mask = img < 0.5
+    skel = skeletonize(mask)
+    r, c = np.nonzero(mask)
+    return {
+        "width": float((1.0 - img).sum() / skel.sum()),
+        "box": np.array([c.min(), c.max(), r.min(), r.max()], float),
+        "mass": float((1.0 - img).sum()),
+    }
+
+
+def chamfer(a, b):
+    from scipy.spatial import cKDTree
+
+    pa = np.argwhere(a < 0.5)
+    pb = np.argwhere(b < 0.5)
+    return float(np.mean(cKDTree(pb).query(pa)[0])), float(np.mean(cKDTree(pa).query(pb)[0]))
+
+
+STYLES = {
+    "thick blue pen on beige paper, JPEG": dict(
+        canvas=(900, 800), scale=3.3, offset=(80, 20), width=11, ink=(20, 40, 160), background=(240, 230, 200), jpeg=60
+    ),
+    "thin black on transparent RGBA": dict(
+        canvas=(300, 260), scale=1.1, offset=(5, 5), width=1, ink=(0, 0, 0, 255), background=(0, 0, 0, 0), mode="RGBA"
+    ),
+    "grey pencil, large scan": dict(
+        canvas=(2100, 1700), scale=7.0, offset=(300, 60), width=5, ink=(90, 90, 90), background=(252, 252, 250), jitter=1.5
+    ),
+    "white chalk on a dark board": dict(
+        canvas=(500, 500), scale=2.0, offset=(30, 20), width=6, ink=(235, 235, 235), background=(30, 45, 35)
+    ),
+    "small greyscale PNG": dict(canvas=(120, 120), scale=0.5, offset=(4, 4), width=2, ink=0, background=255, mode="L"),
+}
+
+
+@pytest.mark.parametrize("style", list(STYLES))
+def test_normalised_hand_drawing_matches_rendered_sketch(rendered, style):
+    ref, strokes = rendered
+    img = normalize_user_sketch(hand_drawn(strokes, **STYLES[style]), CFG)
+    assert img.shape == (CFG.size, CFG.size) and img.dtype == np.float32
+    assert img.min() < 0.05 and img.max() == pytest.approx(1.0)  # same contrast
+    s_ref, s_img = stats(ref), stats(img)
+    assert s_img["width"] == pytest.approx(s_ref["width"], rel=0.15)
+    assert np.all(np.abs(s_img["box"] - s_ref["box"]) <= 3.0)
+    a, b = chamfer(img, ref)
+    assert a < 1.5 and b < 1.5
+    assert s_img["mass"] == pytest.approx(s_ref["mass"], rel=0.2)
+
+
+def test_normalise_accepts_paths_and_arrays(rendered, tmp_path):
+    ref, strokes = rendered
+    im = hand_drawn(strokes, **STYLES["thick blue pen on beige paper, JPEG"])
+    p = tmp_path / "drawing.jpg"
+    im.convert("RGB").save(p, quality=80)
+    a = normalize_user_sketch(p, CFG)
+    b = normalize_user_sketch(np.asarray(im.convert("RGB")), CFG)
+    assert np.abs(a - b).mean() < 0.01
+    # Normalising a rendered sketch gives it back (it is already normalised).
+    c = normalize_user_sketch(ref, CFG)
+    assert chamfer(c, ref)[0] < 1.0
+
+
+def test_empty_image_is_rejected():
+    with pytest.raises(SketchImageError, match="no strokes"):
+        normalize_user_sketch(Image.new("RGB", (300, 200), (255, 255, 255)))
+    with pytest.raises(SketchImageError, match="no strokes"):
+        normalize_user_sketch(Image.new("RGBA", (300, 200), (0, 0, 0, 0)))
+
+
+@pytest.mark.parametrize("kind", ["uniform noise", "smooth photo"])
+def test_photo_like_images_are_rejected(kind):
+    rng = np.random.default_rng(0)
+    if kind == "uniform noise":
+        a = rng.integers(0, 256, size=(240, 320, 3), dtype=np.uint8)
+    else:
+        yy, xx = np.mgrid[0:240, 0:320]
+        base = 128 + 80 * np.sin(xx / 23.0) * np.cos(yy / 31.0)
+        a = np.clip(base[..., None] + rng.normal(0, 12, size=(240, 320, 3)), 0, 255).astype(np.uint8)
+    with pytest.raises(SketchImageError, match="photo"):
+        normalize_user_sketch(a)
+
+
+def test_a_file_that_is_not_an_image_is_rejected(tmp_path):
+    p = tmp_path / "notes.png"
+    p.write_text("this is not a picture\n")
+    with pytest.raises(SketchImageError, match="not a readable image"):
+        normalize_user_sketch(p)
+    with pytest.raises(SketchImageError, match="no such file"):
+        normalize_user_sketch(tmp_path / "missing.png")
