@@ -32,60 +32,61 @@ def rasterize_depth(xy: np.ndarray, depth: np.ndarray, faces: np.ndarray, shape:
 
     xy: (n, 2) float vertex positions in pixels (col, row); depth: (n,), smaller
     is nearer; faces: (m, 3). Both windings are drawn (two-sided surfaces).
+    Scanline spans per (triangle, row) are computed exactly, so only covered
+    pixels become fragments; the nearest fragment per pixel wins.
     """
     h, w = shape
-    p = xy[faces]  # (m, 3, 2)
-    x0, y0 = p[:, 0, 0], p[:, 0, 1]
-    x1, y1 = p[:, 1, 0], p[:, 1, 1]
-    x2, y2 = p[:, 2, 0], p[:, 2, 1]
-    area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-    cmin = np.ceil(p[..., 0].min(axis=1) - 0.5).astype(np.int64)
-    cmax = np.floor(p[..., 0].max(axis=1) - 0.5).astype(np.int64)
-    rmin = np.ceil(p[..., 1].min(axis=1) - 0.5).astype(np.int64)
-    rmax = np.floor(p[..., 1].max(axis=1) - 0.5).astype(np.int64)
-    cmin, rmin = np.maximum(cmin, 0), np.maximum(rmin, 0)
-    cmax, rmax = np.minimum(cmax, w - 1), np.minimum(rmax, h - 1)
-    bw = cmax - cmin + 1
-    bh = rmax - rmin + 1
-    ok = (bw > 0) & (bh > 0) & (np.abs(area) > 1e-12)
-    tri = np.flatnonzero(ok)
     zbuf = np.full(h * w, np.inf)
     fbuf = np.full(h * w, -1, dtype=np.int64)
+    p = xy[faces]  # (m, 3, 2)
+    X, Y = p[..., 0], p[..., 1]
+    area = (X[:, 1] - X[:, 0]) * (Y[:, 2] - Y[:, 0]) - (X[:, 2] - X[:, 0]) * (Y[:, 1] - Y[:, 0])
+    rmin = np.maximum(np.ceil(Y.min(axis=1) - 0.5), 0).astype(np.int64)
+    rmax = np.minimum(np.floor(Y.max(axis=1) - 0.5), h - 1).astype(np.int64)
+    xmin, xmax = X.min(axis=1), X.max(axis=1)
+    ok = (rmax >= rmin) & (np.abs(area) > 1e-12) & (xmax >= 0) & (xmin <= w)
+    tri = np.flatnonzero(ok)
     if len(tri) == 0:
         return ZBuffer(zbuf.reshape(h, w), fbuf.reshape(h, w))
-    # Plane equations per triangle: l0, l1 and depth as a*x + b*y + c at pixel centres.
-    inv = 1.0 / area[tri]
-    X0, Y0, X1, Y1, X2, Y2 = x0[tri], y0[tri], x1[tri], y1[tri], x2[tri], y2[tri]
+    # Depth plane z = az * x + bz * y + cz per triangle.
+    Xt, Yt = X[tri], Y[tri]
     d = depth[faces[tri]]
-    a0, b0 = (Y1 - Y2) * inv, (X2 - X1) * inv
-    c0 = (X1 * Y2 - X2 * Y1) * inv
-    a1, b1 = (Y2 - Y0) * inv, (X0 - X2) * inv
-    c1 = (X2 * Y0 - X0 * Y2) * inv
-    # l2 = 1 - l0 - l1; depth = d2 + l0 (d0 - d2) + l1 (d1 - d2)
-    dz0, dz1 = d[:, 0] - d[:, 2], d[:, 1] - d[:, 2]
-    az, bz = a0 * dz0 + a1 * dz1, b0 * dz0 + b1 * dz1
-    cz = d[:, 2] + c0 * dz0 + c1 * dz1
-    coef = np.stack([a0, b0, c0, a1, b1, c1, az, bz, cz], axis=1).astype(np.float32)
-    bw, bh = bw[tri], bh[tri]
-    cnt = bw * bh
-    total = int(cnt.sum())
-    k = np.repeat(np.arange(len(tri), dtype=np.int32), cnt)
-    offs = np.repeat((np.cumsum(cnt) - cnt).astype(np.int32), cnt)
-    local = np.arange(total, dtype=np.int32) - offs
-    bwr = bw.astype(np.int32)[k]
-    col = cmin.astype(np.int32)[tri][k] + local % bwr
-    row = rmin.astype(np.int32)[tri][k] + local // bwr
-    px = col.astype(np.float32) + np.float32(0.5)
-    py = row.astype(np.float32) + np.float32(0.5)
-    cf = coef[k]
-    l0 = cf[:, 0] * px + cf[:, 1] * py + cf[:, 2]
-    l1 = cf[:, 3] * px + cf[:, 4] * py + cf[:, 5]
-    eps = np.float32(-1e-6)
-    inside = (l0 >= eps) & (l1 >= eps) & (l0 + l1 <= 1 - eps)
-    ki = k[inside]
-    pix = row[inside].astype(np.int64) * w + col[inside]
-    z = (cf[inside, 6] * px[inside] + cf[inside, 7] * py[inside] + cf[inside, 8]).astype(np.float64)
-    tid = tri[ki]
+    inv = 1.0 / area[tri]
+    az = ((Yt[:, 1] - Yt[:, 2]) * d[:, 0] + (Yt[:, 2] - Yt[:, 0]) * d[:, 1] + (Yt[:, 0] - Yt[:, 1]) * d[:, 2]) * inv
+    bz = ((Xt[:, 2] - Xt[:, 1]) * d[:, 0] + (Xt[:, 0] - Xt[:, 2]) * d[:, 1] + (Xt[:, 1] - Xt[:, 0]) * d[:, 2]) * inv
+    cz = d[:, 0] - az * Xt[:, 0] - bz * Yt[:, 0]
+    # One span per (triangle, row).
+    nrow = rmax[tri] - rmin[tri] + 1
+    k = np.repeat(np.arange(len(tri)), nrow)
+    row = rmin[tri][k] + (np.arange(int(nrow.sum())) - np.repeat(np.cumsum(nrow) - nrow, nrow))
+    y = row + 0.5
+    xl = np.full(len(k), np.inf)
+    xr = np.full(len(k), -np.inf)
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        ya, yb = Yt[k, i], Yt[k, j]
+        xa, xb = Xt[k, i], Xt[k, j]
+        lo, hi = np.minimum(ya, yb), np.maximum(ya, yb)
+        hit = (y >= lo - 1e-9) & (y <= hi + 1e-9) & (hi > lo)
+        dy = np.where(hit, yb - ya, 1.0)
+        xc = xa + (y - ya) * (xb - xa) / dy
+        xl = np.where(hit, np.minimum(xl, xc), xl)
+        xr = np.where(hit, np.maximum(xr, xc), xr)
+    valid = xr >= xl
+    c0 = np.ceil(np.where(valid, xl, 0.0) - 0.5 - 1e-9)
+    c1 = np.floor(np.where(valid, xr, -1.0) - 0.5 + 1e-9)
+    c0 = np.maximum(c0, 0).astype(np.int64)
+    c1 = np.minimum(c1, w - 1).astype(np.int64)
+    n = np.where(valid, np.maximum(c1 - c0 + 1, 0), 0)
+    total = int(n.sum())
+    if total == 0:
+        return ZBuffer(zbuf.reshape(h, w), fbuf.reshape(h, w))
+    span = np.repeat(np.arange(len(k)), n)
+    col = c0[span] + (np.arange(total) - np.repeat(np.cumsum(n) - n, n))
+    kk = k[span]
+    rr = row[span]
+    z = az[kk] * (col + 0.5) + bz[kk] * (rr + 0.5) + cz[kk]
+    pix = rr * w + col
+    tid = tri[kk]
     np.minimum.at(zbuf, pix, z)
     front = z <= zbuf[pix]
     fbuf[pix[front]] = tid[front]
