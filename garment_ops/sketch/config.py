@@ -57,6 +57,11 @@ class SketchConfig:
     """Suggestive contours need ``D_w kr * L**2 > sc_threshold`` (L: projected bbox diagonal)."""
     sc_min_angle_deg: float = 15.0
     """Suggestive contours need the angle between normal and view above this (not head-on)."""
+    curvature_smoothing: int = 2
+    """Taubin smoothing iterations of a copy of the mesh used for normals and
+    curvature (0: none). Removes vertex-scale noise, keeps folds."""
+    min_suggestive_px: float = 5.0
+    """Suggestive-contour strokes shorter than this (output px) are dropped."""
     contours: bool = True
     """Draw occluding contours (zero set of n.v)."""
     suggestive: bool = True

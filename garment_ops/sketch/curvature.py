@@ -19,7 +19,7 @@ import numpy as np
 
 from garment_ops.errors import MeshError
 
-__all__ = ["Curvature", "curvature", "face_normals", "vertex_normals", "check_mesh"]
+__all__ = ["Curvature", "curvature", "face_normals", "vertex_normals", "check_mesh", "taubin_smooth"]
 
 
 @dataclass(frozen=True)
@@ -195,3 +195,27 @@ def curvature(verts: np.ndarray, faces: np.ndarray) -> Curvature:
     d1 = c[:, None] * pu + s[:, None] * pv
     d2 = np.cross(normals, d1)
     return Curvature(normals=normals, k1=k1, k2=k2, d1=d1, d2=d2)
+
+
+def taubin_smooth(verts: np.ndarray, faces: np.ndarray, iterations: int, lam: float = 0.5, mu: float = -0.53) -> np.ndarray:
+    """Taubin's lambda|mu smoothing (uniform Laplacian) without shrinkage.
+
+    Removes noise at the scale of a few edges (simulation jitter) and keeps
+    folds that span many edges. Returns new (n, 3) vertices.
+    """
+    if iterations <= 0:
+        return verts
+    from scipy.sparse import coo_matrix
+
+    n = len(verts)
+    i = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2], faces[:, 1], faces[:, 2], faces[:, 0]])
+    j = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0], faces[:, 0], faces[:, 1], faces[:, 2]])
+    adj = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)).tocsr()
+    adj.data[:] = 1.0  # duplicates summed by tocsr: back to a 0/1 adjacency
+    deg = np.asarray(adj.sum(axis=1)).ravel()
+    inv = 1.0 / np.maximum(deg, 1.0)
+    v = np.array(verts, dtype=np.float64)
+    for _ in range(int(iterations)):
+        for step in (lam, mu):
+            v = v + step * ((adj @ v) * inv[:, None] - v)
+    return v

@@ -17,7 +17,7 @@ import numpy as np
 from .augment import augment_strokes, jitter_config
 from .config import SketchConfig
 from .contours import Segments, boundary_segments, chain, mesh_edges, suggestive_mask, zero_set
-from .curvature import Curvature, check_mesh, curvature, face_normals
+from .curvature import Curvature, check_mesh, curvature, face_normals, taubin_smooth
 from .strokes import Stroke, draw_strokes, frame_strokes, frame_transform, stroke_length
 from .visibility import rasterize_depth, visible
 
@@ -38,12 +38,14 @@ def extract_strokes(
     verts: (n, 3) float, any length unit (metres for drapes); faces: (m, 3) int.
     Returns strokes whose points are (x, z) in the mesh's unit, kinds
     "contour", "suggestive" and "boundary". ``curv`` may pass a precomputed
-    :func:`curvature`. Raises :class:`~garment_ops.errors.MeshError` on bad meshes.
+    :func:`curvature` (by default that of the mesh after
+    ``config.curvature_smoothing`` Taubin iterations). Raises :class:`~garment_ops.errors.MeshError` on bad meshes.
     """
     v, f = check_mesh(verts, faces)
+    vs = taubin_smooth(v, f, config.curvature_smoothing)
     if curv is None:
-        curv = curvature(v, f)
-    fn, area = face_normals(v, f)
+        curv = curvature(vs, f)
+    fn, area = face_normals(vs, f)
     xz = v[:, [0, 2]]
     lo, hi = xz.min(axis=0), xz.max(axis=0)
     extent = float(np.hypot(*(hi - lo)))
@@ -53,7 +55,7 @@ def extract_strokes(
     if config.contours:
         sets.append(("contour", zero_set(v, f, medges, curv.normals @ VIEW)))
     if config.suggestive:
-        kr, mask = suggestive_mask(v, f, fn, area, curv, VIEW, extent, config.sc_threshold, config.sc_min_angle_deg)
+        kr, mask = suggestive_mask(vs, f, fn, area, curv, VIEW, extent, config.sc_threshold, config.sc_min_angle_deg)
         sets.append(("suggestive", zero_set(v, f, medges, kr, mask)))
     if config.boundaries:
         sets.append(("boundary", boundary_segments(v, medges, len(v))))
@@ -73,7 +75,8 @@ def extract_strokes(
     for kind, seg in sets:
         if len(seg) == 0:
             continue
-        strokes.extend(_visible_runs(kind, seg, f, zb, to_px, s, eps, min_len))
+        kind_min = max(min_len, config.min_suggestive_px / s_out) if kind == "suggestive" else min_len
+        strokes.extend(_visible_runs(kind, seg, f, zb, to_px, s, eps, kind_min))
     return strokes
 
 

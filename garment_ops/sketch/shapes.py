@@ -11,7 +11,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["grid_mesh", "sphere", "torus", "tube", "fold_cylinder", "skirt", "rotate_x"]
+__all__ = ["grid_mesh", "sphere", "torus", "tube", "fold_cylinder", "skirt", "cusick_drape", "rotate_x"]
 
 
 def grid_mesh(
@@ -136,22 +136,71 @@ def skirt(
     n_around: int = 160,
     n_along: int = 48,
     seed: int | None = 0,
+    hem_wave: float = 0.0,
+    noise: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """A skirt-like open cone whose sinusoidal folds deepen towards the hem.
 
     waist, hem: radii in metres; length: waist-to-hem height; folds: number of
     folds around; depth: fold amplitude at the hem. ``seed`` varies the fold
-    phases and amplitudes a little (None: perfectly regular).
+    phases and amplitudes a little (None: perfectly regular). hem_wave: the hem
+    rises by up to this much (m) on the fold ridges, as a draped hem does;
+    noise: Gaussian vertex noise (m), like a simulation's small wrinkles.
     """
     rng = np.random.default_rng(seed)
     jitter = rng.uniform(-0.4, 0.4, size=3) if seed is not None else np.zeros(3)
 
+    def fold(th):
+        return np.cos(folds * th + jitter[1] + 0.6 * np.sin(th + jitter[2]))
+
     def r(th, t):
         flare = waist + (hem - waist) * t**0.8
         amp = depth * t**1.5 * (1.0 + 0.4 * np.sin(2 * th + jitter[0]))
-        return flare + amp * np.cos(folds * th + jitter[1] + 0.6 * np.sin(th + jitter[2]))
+        return flare + amp * fold(th)
 
-    return tube(r, height=length, n_around=n_around, n_along=n_along, top=0.0)
+    verts, faces = tube(r, height=length, n_around=n_around, n_along=n_along, top=0.0)
+    if hem_wave:
+        th = np.arctan2(verts[:, 1], verts[:, 0])
+        t = -verts[:, 2] / length
+        verts[:, 2] += hem_wave * t**3 * fold(th)
+    if noise:
+        verts = verts + np.random.default_rng(None if seed is None else seed + 1).normal(0.0, noise, verts.shape)
+    return verts, faces
+
+
+def cusick_drape(
+    disk: float = 0.09, drop: float = 0.1, folds: int = 6, depth: float = 0.025, n_around: int = 192, n_rings: int = 40
+) -> tuple[np.ndarray, np.ndarray]:
+    """A Cusick drape test: a circular specimen lying on a disk, hanging in folds.
+
+    disk: support radius (m); drop: the hanging length; folds: number of
+    folds; depth: their amplitude at the free edge. The top is flat (seen
+    edge-on by the frontal camera).
+    """
+
+    def pt(u, v):
+        th = 2 * np.pi * u
+        rad = disk * np.minimum(v / 0.4, 1.0)  # the flat part on the disk
+        s = np.clip((v - 0.4) / 0.6, 0.0, 1.0) * drop  # arc length down the side
+        a = 1.35  # the cloth leaves the disk horizontally and bends to hang
+        rr = rad + (drop / a) * np.sin(a * s / drop) + depth * (s / drop) ** 1.3 * np.cos(folds * th)
+        z = -(drop / a) * (1.0 - np.cos(a * s / drop))
+        return np.stack([rr * np.cos(th), rr * np.sin(th), z], -1)
+
+    verts, faces = grid_mesh(pt, n_around, n_rings, wrap_u=True)
+    # Weld the centre ring (v = 0) into one vertex.
+    centre = np.arange(n_around) * n_rings
+    remap = np.arange(len(verts))
+    remap[centre] = centre[0]
+    faces = remap[faces]
+    faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 2] != faces[:, 0])]
+    used, inv = np.unique(faces, return_inverse=True)
+    faces = inv.reshape(-1, 3)
+    verts = verts[used]
+    nz = np.cross(verts[faces[:, 1]] - verts[faces[:, 0]], verts[faces[:, 2]] - verts[faces[:, 0]])[:, 2]
+    if np.mean(nz[: n_around]) < 0:
+        faces = faces[:, ::-1]
+    return verts, faces.astype(np.int64)
 
 
 def rotate_x(verts: np.ndarray, degrees: float) -> np.ndarray:
