@@ -348,6 +348,11 @@ def test_cli_betas_summary(tmp_path):
     r = _cli("--betas", ",".join(["0.5"] + ["0"] * 9), "--out", str(out))
     assert r.returncode == 0, r.stderr
     assert "height" in r.stdout and "waist" in r.stdout and out.exists()
+    # Negative values: space-separated, or --betas=... when the first one is negative.
+    for args in (["--betas", "-0.5", *["0.25"] * 9], ["--betas=-0.5," + ",".join(["0.25"] * 9)]):
+        r = _cli(*args, "--out", str(out), "--json")
+        assert r.returncode == 0, r.stderr
+        assert json.loads(r.stdout)["betas"] == [-0.5] + [0.25] * 9
 
 
 @pytest.mark.parametrize(

@@ -21,8 +21,12 @@ def register(subparsers) -> None:
     src = p.add_mutually_exclusive_group()
     src.add_argument(
         "--betas",
-        metavar="B1,...,B10",
-        help="10 comma-separated shape coordinates, each within +-BETA_BOUND",
+        nargs="+",
+        metavar="B",
+        help=(
+            "10 shape coordinates, each within +-BETA_BOUND, comma- or space-separated "
+            "(--betas 0.5,0,... or --betas -1 0 ...; write --betas=-1,0,... when the first is negative)"
+        ),
     )
     src.add_argument("--seed", type=int, metavar="N", help="sample the betas with numpy's default_rng(N)")
     p.add_argument("--out", required=True, metavar="FILE.obj", help="where to write the mesh")
@@ -32,7 +36,7 @@ def register(subparsers) -> None:
 
 def parse_betas(text: str) -> list[float]:
     """'b1,...,b10' -> list of floats (validated later); ParameterError on junk."""
-    parts = [s.strip() for s in text.split(",")]
+    parts = [s.strip() for s in text.split(",") if s.strip()]
     values = []
     for i, s in enumerate(parts):
         try:
@@ -50,9 +54,9 @@ def run(args: argparse.Namespace) -> int:
     from garment_ops.io import write_obj
 
     if args.betas is not None:
-        values = parse_betas(args.betas)
+        values = parse_betas(",".join(args.betas))
         if len(values) != NUM_BETAS:
-            raise ParameterError(f"--betas: expected {NUM_BETAS} comma-separated values, got {len(values)}")
+            raise ParameterError(f"--betas: expected {NUM_BETAS} values, got {len(values)}")
         betas = validate_betas(values)
     elif args.seed is not None:
         betas = sample_betas(np.random.default_rng(args.seed))
