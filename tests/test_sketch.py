@@ -248,3 +248,34 @@ def test_hog_descriptor():
 def test_bad_meshes_raise_mesh_error(verts, faces):
     with pytest.raises(MeshError):
         render_sketch(verts, faces)
+
+
+def test_inside_seen_through_an_opening_has_its_fold_lines():
+    radius, k, amp, phase = 0.2, 10, 0.025, -np.pi / 2
+    v0, f = fold_cylinder(k=k, radius=radius, amplitude=amp, phase=phase, n_along=30)
+    v = rotate_x(v0, -30.0)  # the top tilts towards the camera: we look into the tube
+    # Inflections of the back wall's cross-section (theta in (0, pi)); tilting
+    # about x keeps their x. Seen from inside, they are its fold lines.
+    th = np.linspace(1e-3, np.pi - 1e-3, 100001)
+    r = radius + amp * np.cos(k * (th - phase))
+    dr = -amp * k * np.sin(k * (th - phase))
+    ddr = -amp * k * k * np.cos(k * (th - phase))
+    kappa = r * r + 2 * dr * dr - r * ddr
+    zc = np.flatnonzero(np.sign(kappa[1:]) != np.sign(kappa[:-1]))
+    inflection_x = (r * np.cos(th))[zc]
+    s30 = np.sin(np.deg2rad(30.0))
+    length, xs = 0.0, []
+    for st in extract_strokes(v, f):
+        x, z = st.points[:, 0], st.points[:, 1]
+        half = np.sqrt(np.clip(radius**2 - x**2, 0.0, None))
+        # Between the near (lower) and far (upper) halves of the top rim, |x| < R/2:
+        # only the inner surface of the back wall is seen there.
+        within = (np.abs(x) < 0.5 * radius) & (z > -s30 * half + 0.04) & (z < s30 * half - 0.04)
+        if st.kind == "suggestive" and within.sum() > 1:
+            length += float(np.linalg.norm(np.diff(st.points[within], axis=0), axis=1).sum())
+            xs.append(np.median(x[within]))
+    # The fold lines of the inner wall are drawn (a one-sided renderer, whose
+    # radial curvature has the wrong sign there, draws almost none)...
+    assert len(xs) >= 4 and length > 0.3
+    # ...at the inflections of the inner wall.
+    assert np.all(np.min(np.abs(np.array(xs)[:, None] - inflection_x[None, :]), axis=1) < 0.006)
