@@ -1,0 +1,89 @@
+"""Kimono: front and back T-shaped panels with the sleeves cut in one.
+
+The body is a straight panel as wide as the largest torso girth plus ease. The
+sleeve is a parallelogram on the body's upper corner: its top line runs from the
+shoulder point outwards at a fixed angle below the horizontal (a fraction of
+the A-pose arm's angle, since the panel wraps around the torso and the sleeve
+then hangs along the arm), its underarm line runs parallel to it from the body's
+side, its cuff is square to both. ``sleeve_depth`` is the sleeve's width square
+to the arm, ``sleeve_length`` the underarm seam from the side to the cuff.
+Front and back have the same outline but for the neckline.
+
+A guide line from the shoulder point to the underarm corner splits each half
+of a panel into the body and the sleeve for the template mapping.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from garment_ops.body.measurements import Measurements
+
+from .core import Interface, Pattern, Stitch, bezier, line, symmetric_panel
+from .params import param
+from .sizing import arm_angle_deg
+
+NECK_HALF_WIDTH = 0.22
+"""Half the neckline width, x shoulder width."""
+FRONT_NECK_DEPTH = 0.06
+BACK_NECK_DEPTH = 0.015
+"""Neckline drops below the side neck point, x height."""
+SLEEVE_ANGLE_FRACTION = 0.6
+"""The sleeve's angle below the horizontal, as a fraction of the arm's."""
+
+
+@dataclass(frozen=True)
+class KimonoParams:
+    """The 4 dimensions of a kimono."""
+
+    length: float = param(0.35, 0.55, "x height", "side neck point to hem")
+    width_ease: float = param(0.10, 0.40, "x hip", "body girth over the body's largest torso girth")
+    sleeve_length: float = param(0.2, 0.9, "x arm", "underarm seam from the side seam to the cuff")
+    sleeve_depth: float = param(0.10, 0.17, "x height", "sleeve width square to the arm")
+
+
+def build(p: KimonoParams, m: Measurements) -> Pattern:
+    H = m.height_cm
+    zn = m.neck_base_z_cm
+    hem_z = zn - p.length * H
+    biggest = max(m.chest_cm, m.waist_cm, m.hip_cm)
+    wb = biggest * (1.0 + p.width_ease) / 4.0
+    nx = max(NECK_HALF_WIDTH * m.shoulder_width_cm, 1.15 * m.neck_cm / (2 * np.pi))
+    shoulder = np.array([m.shoulder_width_cm / 2.0 + 1.0, m.shoulder_z_cm + 1.0])
+    a = np.radians(SLEEVE_ANGLE_FRACTION * arm_angle_deg(m))
+    d = np.array([np.cos(a), -np.sin(a)])  # along the sleeve, outwards and down
+    n = np.array([np.sin(a), np.cos(a)])  # square to it, upwards
+    # the sleeve reaches at least 3 cm below the armpit at the body's side
+    top_at_side = shoulder[1] - (wb - shoulder[0]) * np.tan(a)
+    depth = max(p.sleeve_depth * H, (top_at_side - (m.armpit_z_cm - 3.0)) * np.cos(a))
+    under = np.array([wb, top_at_side - depth / np.cos(a)])
+    cuff_bot = under + p.sleeve_length * m.arm_length_cm * d
+    cuff_top = cuff_bot + depth * n
+
+    def neck(dep: float) -> np.ndarray:
+        zb = zn - dep
+        return bezier((nx, zn), (0.8 * nx, zn - 0.6 * dep), (0.35 * nx, zb), (0.0, zb))
+
+    panels = []
+    for side, dep in (("front", FRONT_NECK_DEPTH * H), ("back", BACK_NECK_DEPTH * H)):
+        panels.append(
+            symmetric_panel(
+                f"kimono_{side}", side, "torso", ("hem", line((0.0, hem_z), (wb, hem_z))),
+                [
+                    ("side", line((wb, hem_z), under)),
+                    ("under", line(under, cuff_bot)),
+                    ("cuff", line(cuff_bot, cuff_top)),
+                    ("top", line(cuff_top, shoulder)),
+                    ("shoulder", line(shoulder, (nx, zn))),
+                ],
+                ("neckline", neck(dep)),
+                guides=(("shoulder", "start", "under", "start"),),
+            )
+        )
+    stitches = []
+    for s in ("left", "right"):
+        for e in ("side", "under", "top", "shoulder"):
+            stitches.append(Stitch(f"{e}_{s}", Interface("kimono_front", f"{e}_{s}"), Interface("kimono_back", f"{e}_{s}")))
+    return Pattern("kimono", tuple(panels), tuple(stitches))
