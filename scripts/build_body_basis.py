@@ -210,6 +210,12 @@ def pca(C, T, S, H, SH, joint_idx):
     A = np.linalg.lstsq(R, (Vt[:NUM_BETAS] * np.sqrt(var[:NUM_BETAS])[:, None]).T, rcond=None)[0].T  # (10, K)
     mean_v = T + np.tensordot(cm, S, 1)
     dirs_v = np.tensordot(A, S, 1)
+    # Deterministic signs (SVD signs are arbitrary): positive B_i grows the body,
+    # i.e. moves vertices away from the centroid on average.
+    grow = np.einsum("kvj,vj->k", dirs_v, mean_v - mean_v.mean(axis=0))
+    flip = np.where(grow < 0, -1.0, 1.0)
+    A = A * flip[:, None]
+    dirs_v = dirs_v * flip[:, None, None]
     mean_h = H + np.tensordot(cm, SH, 1)
     dirs_h = np.tensordot(A, SH, 1)
     # Scores of the samples, for checking: Cc @ pinv(A) ~ N(0, I).
@@ -361,6 +367,7 @@ def main(argv=None) -> int:
         proxy_face_ids=pface_ids,
         proxy_bary=pbary,
         component_sd=np.sqrt(var[:NUM_BETAS]).astype(np.float32),
+        provenance=np.array(json.dumps({"anny_version": anny.__version__, "seed": args.seed, "samples": args.samples, "variance_kept": kept, "topology": TOPOLOGY})),
     )
     meta = {
         "source": "anny",

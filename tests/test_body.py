@@ -151,7 +151,7 @@ def test_evaluation_is_linear_up_to_the_floor_shift():
 
 def test_height_component_is_monotonic(height_slopes):
     i = int(np.argmax(np.abs(height_slopes)))
-    assert i == 0  # the first principal component is stature
+    assert i == 0 and height_slopes[0] > 0  # the first component is stature, +B_0 taller
     heights = []
     for t in np.linspace(-BETA_BOUND, BETA_BOUND, 7):
         e = np.zeros(NUM_BETAS)
@@ -284,7 +284,7 @@ def test_proxy_is_watertight_and_follows_the_body():
         assert d.max() < 2e-3
         # ... and the full body is within a few mm of the proxy surface.
         _, _, d = closest_points_on_mesh(body.verts[::7], pv, pf)
-        assert np.percentile(d, 99) < 4e-3 and d.max() < 1.5e-2
+        assert np.percentile(d, 99) < 3e-3 and d.max() < 8e-3
 
 
 def test_girth_at_matches_measure():
