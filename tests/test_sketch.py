@@ -279,3 +279,31 @@ def test_inside_seen_through_an_opening_has_its_fold_lines():
     assert len(xs) >= 4 and length > 0.3
     # ...at the inflections of the inner wall.
     assert np.all(np.min(np.abs(np.array(xs)[:, None] - inflection_x[None, :]), axis=1) < 0.006)
+
+
+def test_a_draped_skirt_reads_as_silhouette_hem_and_vertical_folds():
+    from pathlib import Path
+
+    data = np.load(Path(__file__).parent / "data" / "sketch" / "pbd_skirt.npz")
+    v, f = data["verts"].astype(np.float64), data["faces"].astype(np.int64)
+    strokes = extract_strokes(v, f)
+    kinds = {k: [st for st in strokes if st.kind == k] for k in ("contour", "suggestive", "boundary")}
+    assert all(kinds.values())
+    z_top, z_bottom = v[:, 2].max(), v[:, 2].min()
+    height = z_top - z_bottom
+    # Fold lines: several long, mostly vertical suggestive strokes below the hips.
+    folds = [
+        st
+        for st in kinds["suggestive"]
+        if np.ptp(st.points[:, 1]) > 0.15 * height
+        and np.ptp(st.points[:, 1]) > 2.0 * np.ptp(st.points[:, 0])
+        and np.median(st.points[:, 1]) < z_top - 0.3 * height
+    ]
+    assert len(folds) >= 4
+    # The silhouette spans the garment's height on both sides.
+    left = min(st.points[:, 0].min() for st in kinds["contour"])
+    right = max(st.points[:, 0].max() for st in kinds["contour"])
+    assert left < v[:, 0].min() + 0.01 and right > v[:, 0].max() - 0.01
+    img = render_sketch(v, f)
+    ink = (img < 0.5).mean()
+    assert 0.02 < ink < 0.12  # a line drawing, not a filled shape or an empty page
