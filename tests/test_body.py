@@ -372,3 +372,14 @@ def test_cli_bad_input(tmp_path, args, fragment):
     assert r.returncode == 2
     assert "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and fragment in r.stderr, r.stderr
+
+
+def test_foreign_meshes_are_refused():
+    from types import SimpleNamespace
+
+    from garment_ops.errors import MeshError
+
+    other = SimpleNamespace(verts=np.zeros((4, 3), np.float32), faces=np.array([[0, 1, 2], [0, 2, 3]], np.int32))
+    for fn in (measure, collision_proxy, lambda b: girth_at(b, 1.0)):
+        with pytest.raises(MeshError, match="not a body of the shape space"):
+            fn(other)

@@ -16,6 +16,7 @@ from garment_ops.errors import ParameterError
 
 from .basis import load_basis, load_topology
 from .geometry import edge_plane_points, hull_perimeter, loop_girth
+from .model import check_topology
 
 
 @dataclass(frozen=True)
@@ -104,6 +105,7 @@ def girth_at(body, z_cm: float) -> float:
     Below the crotch the tape goes around both legs. Raises ParameterError when
     z_cm is not inside the body's height range.
     """
+    check_topology(body)
     height = float(body.verts[:, 2].max()) * 100.0
     if not (isinstance(z_cm, (int, float, np.floating, np.integer)) and np.isfinite(z_cm)):
         raise ParameterError(f"girth height must be a finite number of cm, got {z_cm!r}")
@@ -129,6 +131,7 @@ def measure(body) -> Measurements:
     40 % of the span, waist = smallest girth from 35 % of the span up to 3 cm below
     the chest (at least up to 50 %), hip = largest girth between crotch and waist.
     """
+    check_topology(body)
     basis = load_basis()
     topo = load_topology()
     v = np.asarray(body.verts, dtype=np.float64)

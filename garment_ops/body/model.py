@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from garment_ops.errors import ParameterError
+from garment_ops.errors import MeshError, ParameterError
 
 from .basis import load_basis
 
@@ -26,8 +26,12 @@ NUM_BETAS = 10
 BETA_BOUND = 1.0
 """Box of valid shapes: |B_i| <= BETA_BOUND for every component (in standard deviations).
 
-Chosen so that every body in the box, corners included, is a plausible adult woman
-(checked over all 1024 corners: see tests/test_body.py and the body notes)."""
+Chosen so that every body in the box, corners included, is a plausible adult woman.
+Over all 1024 corners of the box (``scripts/build_body_basis.py`` checks them and
+records the ranges in ``data/body_basis.json``): height 148-175 cm, chest 71-113,
+waist 54-109, hip 84-125, no arm entering the torso. A bound of 1.5 already gives
+corners with a 41 cm waist and a 61 cm chest, 2.0 a 31 cm waist. The sampled
+population is N(0, I) truncated to the box (height 161 +- ~5 cm)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,6 +112,18 @@ def make_body(betas=None) -> Body:
     return Body(betas=b.copy(), verts=verts, faces=basis.faces, joints=joints, floor_offset_m=shift)
 
 
+def check_topology(body) -> None:
+    """Raise MeshError unless ``body`` has the vertices and faces of the shape space."""
+    basis = load_basis()
+    verts = getattr(body, "verts", None)
+    faces = getattr(body, "faces", None)
+    if verts is None or faces is None or np.shape(verts) != basis.mean_verts.shape or np.shape(faces) != basis.faces.shape:
+        raise MeshError(
+            f"not a body of the shape space: expected verts {basis.mean_verts.shape} and faces "
+            f"{basis.faces.shape}, got {np.shape(verts)} and {np.shape(faces)} (use make_body)"
+        )
+
+
 def collision_proxy(body: Body) -> tuple[np.ndarray, np.ndarray]:
     """Decimated watertight collision mesh that follows the body.
 
@@ -115,6 +131,7 @@ def collision_proxy(body: Body) -> tuple[np.ndarray, np.ndarray]:
     once on the mean body), so they lie on the body surface for every B.
     Returns verts (p, 3) float32 metres and faces (q, 3) int32 (~8k faces).
     """
+    check_topology(body)
     basis = load_basis()
     tri = body.verts[body.faces[basis.proxy_face_ids]]  # (p, 3, 3)
     verts = np.einsum("pk,pkj->pj", basis.proxy_bary, tri).astype(np.float32)
