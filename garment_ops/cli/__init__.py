@@ -16,11 +16,13 @@ from typing import Sequence
 from garment_ops.errors import GarmentError
 
 from . import body as _body
+from . import demo as _demo
+from . import drape as _drape
 from . import patterns as _patterns
 from . import sketch as _sketch
 
 # The explicit registry of subcommand modules (no lookups by string).
-COMMAND_MODULES = (_patterns, _body, _sketch)
+COMMAND_MODULES = (_demo, _patterns, _body, _drape, _sketch)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -26,7 +26,10 @@ def add_sample_args(p: argparse.ArgumentParser) -> None:
         "or a pattern.json written by 'garment pattern'",
     )
     body = p.add_mutually_exclusive_group()
-    body.add_argument("--betas", metavar="B1,...,B10", help="body shape: 10 comma-separated coordinates")
+    body.add_argument(
+        "--betas", nargs="+", metavar="B",
+        help="body shape: 10 coordinates, comma- or space-separated (--betas=-1,0,... when the first is negative)",
+    )
     body.add_argument("--body-seed", type=int, metavar="N", help="sample the body shape from seed N")
     p.add_argument(
         "--material", metavar="stretch=V,bend=V,shear=V",
@@ -80,7 +83,8 @@ def body_from_args(args: argparse.Namespace):
     from garment_ops.cli.body import parse_betas
 
     if getattr(args, "betas", None) is not None:
-        values = parse_betas(args.betas)
+        raw = args.betas if isinstance(args.betas, str) else ",".join(args.betas)
+        values = parse_betas(raw)
         if len(values) != NUM_BETAS:
             raise ParameterError(f"--betas: expected {NUM_BETAS} comma-separated values, got {len(values)}")
         return make_body(validate_betas(values))
