@@ -139,3 +139,19 @@ def test_a_file_that_is_not_an_image_is_rejected(tmp_path):
         normalize_user_sketch(p)
     with pytest.raises(SketchImageError, match="no such file"):
         normalize_user_sketch(tmp_path / "missing.png")
+
+
+def test_unevenly_lit_photographed_page(rendered):
+    ref, strokes = rendered
+    im = hand_drawn(strokes, canvas=(800, 700), scale=3.0, offset=(60, 30), width=6, ink=(30, 30, 30), background=(255, 255, 255))
+    a = np.asarray(im, dtype=np.float64)
+    yy, xx = np.mgrid[0 : a.shape[0], 0 : a.shape[1]]
+    light = 0.35 + 0.65 * (xx / a.shape[1]) * (0.8 + 0.2 * yy / a.shape[0])  # a shadow across the page
+    paper = np.array([250.0, 240.0, 215.0])
+    photo = np.where(a < 128, a, paper) * light[..., None]
+    photo += np.random.default_rng(0).normal(0, 3, photo.shape)
+    img = normalize_user_sketch(np.clip(photo, 0, 255).astype(np.uint8), CFG)
+    s_ref, s_img = stats(ref), stats(img)
+    assert s_img["width"] == pytest.approx(s_ref["width"], rel=0.15)
+    assert np.all(np.abs(s_img["box"] - s_ref["box"]) <= 3.0)
+    assert max(chamfer(img, ref)) < 1.5

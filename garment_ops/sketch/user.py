@@ -61,8 +61,10 @@ def _to_rgb_alpha(image) -> tuple[np.ndarray, np.ndarray | None]:
 def ink_map(image) -> np.ndarray:
     """Stroke strength (h, w) float32 in [0, 1]: 0 background, 1 strongest ink.
 
-    The background colour is the median of the image border; strength is the
-    largest per-channel difference from it. A transparent background counts as
+    The background is a smooth (quadratic) colour field fitted robustly to the
+    pixels that look like paper, so uneven lighting of a photographed page is
+    not taken for ink; strength is the largest per-channel difference from
+    it. A transparent background counts as
     background whatever its stored colour; where alpha carries the drawing
     (opaque strokes on a transparent canvas), alpha is the strength.
     """
@@ -80,7 +82,38 @@ def ink_map(image) -> np.ndarray:
         [rgb[:m].reshape(-1, 3), rgb[-m:].reshape(-1, 3), rgb[:, :m].reshape(-1, 3), rgb[:, -m:].reshape(-1, 3)]
     )
     bg = np.median(border, axis=0)
-    return np.max(np.abs(rgb - bg), axis=2).astype(np.float32)
+    strength = np.max(np.abs(rgb - bg), axis=2)
+    field = _background_field(rgb, strength)
+    if field is not None:
+        strength = np.max(np.abs(rgb - field), axis=2)
+    return strength.astype(np.float32)
+
+
+def _background_field(rgb: np.ndarray, strength: np.ndarray) -> np.ndarray | None:
+    """A quadratic colour field (h, w, 3) fitted to paper-like pixels, or None."""
+    h, w = strength.shape
+    step = max(1, int(max(h, w) // 96))
+    ys, xs = np.mgrid[0:h:step, 0:w:step]
+    sub_rgb = rgb[ys, xs].reshape(-1, 3)
+    sub_s = strength[ys, xs].ravel()
+    u = (xs.ravel() / max(w - 1, 1)) * 2 - 1
+    v = (ys.ravel() / max(h - 1, 1)) * 2 - 1
+    basis = np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], axis=1)
+    keep = sub_s <= np.percentile(sub_s, 60)  # ink is at most a quarter of the page
+    if keep.sum() < 20:
+        return None
+    for _ in range(2):
+        coef, *_ = np.linalg.lstsq(basis[keep], sub_rgb[keep], rcond=None)
+        res = np.max(np.abs(sub_rgb - basis @ coef), axis=1)
+        mad = np.median(res[keep]) + 1e-3
+        keep = res < 4.0 * mad + 0.02
+        if keep.sum() < 20:
+            return None
+    uu = (np.arange(w) / max(w - 1, 1)) * 2 - 1
+    vv = (np.arange(h) / max(h - 1, 1)) * 2 - 1
+    U, V = np.meshgrid(uu, vv)
+    full = np.stack([np.ones_like(U), U, V, U * U, U * V, V * V], axis=-1)
+    return full @ coef
 
 
 def _binarize(strength: np.ndarray) -> np.ndarray:
