@@ -35,6 +35,12 @@ class AugmentConfig:
     """Relative variation of line width between and along strokes (pressure)."""
     blur_px: tuple[float, float] = (0.0, 1.0)
     """Gaussian blur sigma of the finished image (px)."""
+    overshoot_px: tuple[float, float] = (0.0, 3.0)
+    """Strokes run past their ends by up to this much (px), as a quick hand's do."""
+    breaks_per_100px: float = 0.6
+    """At most this many gaps (1.5-4 px) per 100 px of line: a line drawn in pieces."""
+    rotate_deg: float = 1.5
+    """The drawing is turned by up to this angle (degrees) about the image centre."""
     threshold_jitter: float = 0.5
     """Suggestive-contour thresholds are multiplied by exp(U(-j, j))."""
 
