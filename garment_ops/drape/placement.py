@@ -1,0 +1,291 @@
+"""Placing the flat panels of a pattern around a body, and welding the seams.
+
+Pure numpy/scipy, no simulator. The method:
+
+1. **Weld.** Every stitch pairs template vertex ``a[i]`` with ``b[i]``; a union-find
+   over all pairs gives one simulation vertex per group of sewn copies
+   (:class:`SewnMesh`). Triangles keep their own panel-space rest shape, so a
+   welded vertex joins triangles of different panels (Style3D reads the rest
+   shape per triangle through ``panel_indices``).
+2. **Frontal layout.** The project's convention puts every panel where it is worn
+   as seen from the front (front panels: x = u, z = v; back panels: x = -u,
+   z = v). Front-to-front seams (armholes, waistband) therefore already meet;
+   front-to-back seams (sides, shoulders, sleeve seams) meet in (x, z).
+3. **Depth.** A depth map of the body along y (front and back surfaces, widened
+   by a sliding minimum/maximum so the shell clears breasts and shoulder blades)
+   gives, at every (x, z), a centre ``yc`` and a half depth ``h`` (plus a gap).
+   A garment vertex at geodesic distance ``d`` (along the sewn mesh, in panel
+   space) from the nearest front-to-back seam goes to
+   ``y = yc -/+ h * sin(pi/2 * min(d / (spread * h), 1))``: seams lie on the
+   body's mid-plane, the rest of a panel on a shell just outside the body, with
+   a rounded edge between (its slope is bounded, so the placed cloth is
+   stretched by at most ~45 % next to a seam). The in-plane coordinates stay those of
+   the frontal layout, so the placed cloth is stretched a little around the
+   rounded edges; the simulation relaxes it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from garment_ops.errors import GarmentError
+
+
+@dataclass(frozen=True)
+class SewnMesh:
+    """A pattern's template mesh with its seams welded.
+
+    ``weld``: (n,) int, template vertex -> simulation vertex.
+    ``rep``: (nw,) int, simulation vertex -> one template vertex of its group.
+    ``faces``: (m, 3) int32, template faces in simulation indices.
+    ``rest_m``: (n, 2) float64, panel-space rest positions, metres (per template vertex):
+    the simulated rest shape, gathered edges pre-gathered (see :func:`pregather`).
+    ``pattern_rest_m``: (n, 2) float64, the pattern's own rest positions, metres.
+    ``template_faces``: (m, 3) int32, faces in template indices (index ``rest_m``).
+    ``side``: (nw,) int8, -1 front only, +1 back only, 0 on a front-to-back seam.
+    ``seam_pairs``: (p, 2) int, every stitched template pair (a, b).
+    """
+
+    weld: np.ndarray
+    rep: np.ndarray
+    faces: np.ndarray
+    rest_m: np.ndarray
+    pattern_rest_m: np.ndarray
+    template_faces: np.ndarray
+    side: np.ndarray
+    seam_pairs: np.ndarray
+
+    @property
+    def n_sim(self) -> int:
+        return int(self.rep.shape[0])
+
+
+def _find(parent: np.ndarray, i: int) -> int:
+    root = i
+    while parent[root] != root:
+        root = parent[root]
+    while parent[i] != root:
+        parent[i], i = root, parent[i]
+    return root
+
+
+def sew(sample) -> SewnMesh:
+    """Weld the stitched vertex pairs of a pattern sample (see module docstring)."""
+    mesh = sample.mesh
+    rest = np.asarray(mesh.rest_cm, dtype=np.float64) / 100.0
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    n = rest.shape[0]
+    if faces.ndim != 2 or faces.shape[1] != 3 or faces.min() < 0 or faces.max() >= n:
+        raise GarmentError("pattern mesh faces do not index its vertices")
+    pairs = []
+    for st in sample.stitches:
+        a = np.asarray(st.a, dtype=np.int64).reshape(-1)
+        b = np.asarray(st.b, dtype=np.int64).reshape(-1)
+        if a.shape != b.shape:
+            raise GarmentError(f"stitch {st.name}: {a.size} vertices on side a, {b.size} on side b")
+        pairs.append(np.stack([a, b], axis=1))
+    pairs = np.concatenate(pairs, axis=0) if pairs else np.zeros((0, 2), np.int64)
+    parent = np.arange(n)
+    for a, b in pairs:
+        ra, rb = _find(parent, int(a)), _find(parent, int(b))
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    roots = np.array([_find(parent, i) for i in range(n)])
+    uniq, weld = np.unique(roots, return_inverse=True)
+    rep = uniq  # the smallest template index of each group is its root
+    side_of_panel = np.array([-1 if p.side == "front" else 1 for p in sample.panels], dtype=np.int64)
+    vside = side_of_panel[np.asarray(mesh.vertex_panel, dtype=np.int64)]
+    lo = np.full(len(uniq), 2, np.int64)
+    hi = np.full(len(uniq), -2, np.int64)
+    np.minimum.at(lo, weld, vside)
+    np.maximum.at(hi, weld, vside)
+    side = np.where(lo == hi, lo, 0).astype(np.int8)
+    return SewnMesh(
+        weld=weld.astype(np.int64),
+        rep=rep.astype(np.int64),
+        faces=weld[faces].astype(np.int32),
+        rest_m=pregather(sample, rest),
+        pattern_rest_m=rest,
+        template_faces=faces.astype(np.int32),
+        side=side,
+        seam_pairs=pairs,
+    )
+
+
+def pregather(sample, rest: np.ndarray, *, fade: float = 0.08) -> np.ndarray:
+    """Rest shape with every gathered edge shrunk to the length of its partner.
+
+    A seam with ``gather = g > 1`` sews a longer edge into a shorter one; real
+    cloth takes up the excess in small folds. Style3D's membrane resists
+    compression as much as stretch and a template mesh cannot resolve folds of a
+    few millimetres, so the compressed edge would instead stretch its partner
+    (a waistband) and let the garment slide. We model the gathers as a
+    pre-gathered rest shape: near the gathered edge the panel's rest coordinate
+    along the edge is scaled by 1/g, fading back to the pattern over ``fade``
+    metres. ``rest``: (n, 2) metres; returns a new (n, 2) array.
+    """
+    out = rest.copy()
+    vp = np.asarray(sample.mesh.vertex_panel, dtype=np.int64)
+    for st in sample.stitches:
+        g = float(getattr(st, "gather", 1.0))
+        if g <= 1.0 + 1e-6:
+            continue
+        a = np.asarray(st.a, dtype=np.int64)
+        pts = rest[a]
+        direction = pts[-1] - pts[0]
+        norm = np.linalg.norm(direction)
+        if norm < 1e-9:
+            continue
+        direction /= norm
+        centre = pts.mean(axis=0)
+        idx = np.flatnonzero(vp == vp[a[0]])
+        d = np.min(np.linalg.norm(rest[idx, None, :] - pts[None, :, :], axis=2), axis=1)
+        scale = 1.0 - (1.0 - 1.0 / g) * np.exp(-d / fade)
+        along = (rest[idx] - centre) @ direction
+        out[idx] += ((scale - 1.0) * along)[:, None] * direction[None, :]
+    return out
+
+
+@dataclass(frozen=True)
+class DepthMap:
+    """Front (min y) and back (max y) body surface on an (x, z) grid, metres."""
+
+    x0: float
+    z0: float
+    cell: float
+    front: np.ndarray
+    back: np.ndarray
+
+    def lookup(self, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(front, back) y at points (x, z), nearest cell, clamped to the grid."""
+        i = np.clip(np.round((x - self.x0) / self.cell).astype(int), 0, self.front.shape[0] - 1)
+        k = np.clip(np.round((z - self.z0) / self.cell).astype(int), 0, self.front.shape[1] - 1)
+        return self.front[i, k], self.back[i, k]
+
+
+def depth_map(verts: np.ndarray, *, cell: float = 0.01, widen: float = 0.06, margin: float = 0.4) -> DepthMap:
+    """Depth map of a body mesh along y from its vertices (dense enough at ~1 cm).
+
+    Cells without a vertex take the value of the nearest cell that has one;
+    ``widen`` (metres) is the window of the sliding minimum (front) / maximum (back).
+    """
+    v = np.asarray(verts, dtype=np.float64)
+    x0, z0 = v[:, 0].min() - margin, v[:, 2].min() - margin
+    nx = int(np.ceil((v[:, 0].max() + margin - x0) / cell)) + 1
+    nz = int(np.ceil((v[:, 2].max() + margin - z0) / cell)) + 1
+    i = np.round((v[:, 0] - x0) / cell).astype(int)
+    k = np.round((v[:, 2] - z0) / cell).astype(int)
+    front = np.full((nx, nz), np.inf)
+    back = np.full((nx, nz), -np.inf)
+    np.minimum.at(front, (i, k), v[:, 1])
+    np.maximum.at(back, (i, k), v[:, 1])
+    hit = np.isfinite(front)
+    # fill holes and the outside from the nearest occupied cell
+    _, (ii, kk) = ndimage.distance_transform_edt(~hit, return_indices=True)
+    front, back = front[ii, kk], back[ii, kk]
+    w = max(1, int(round(widen / cell)))
+    front = ndimage.minimum_filter(front, size=w, mode="nearest")
+    back = ndimage.maximum_filter(back, size=w, mode="nearest")
+    return DepthMap(float(x0), float(z0), float(cell), front, back)
+
+
+def frontal_layout(sample, sewn: SewnMesh, *, falloff: float = 0.08) -> tuple[np.ndarray, float]:
+    """World (x, z) of every simulation vertex from the frontal convention, metres.
+
+    Sewn copies rarely sit at exactly the same place in the layout (a gathered
+    edge is longer than the edge it is sewn to; front and back may differ by a
+    few millimetres). Each group of copies goes to the mean of its copies, the
+    gathered side of a seam (side ``a`` of a stitch with ``gather > 1``) not
+    counting; every panel follows its seam vertices smoothly (Shepard
+    interpolation of their displacement, fading over ``falloff`` metres).
+
+    Returns ``(xz, gap)``: xz (nw, 2); ``gap`` the largest distance (metres)
+    between two sewn copies in the raw layout (the seam gap before welding).
+    """
+    p = np.asarray(sample.placement_cm(), dtype=np.float64)[:, [0, 2]] / 100.0
+    n = p.shape[0]
+    w = np.ones(n)
+    for st in sample.stitches:
+        if float(getattr(st, "gather", 1.0)) > 1.0 + 1e-6:
+            w[np.asarray(st.a, dtype=np.int64)] = 1e-6
+    tgt = np.zeros((sewn.n_sim, 2))
+    np.add.at(tgt, sewn.weld, p * w[:, None])
+    wsum = np.zeros(sewn.n_sim)
+    np.add.at(wsum, sewn.weld, w)
+    tgt /= wsum[:, None]
+    gap = 0.0
+    if len(sewn.seam_pairs):
+        gap = float(np.linalg.norm(p[sewn.seam_pairs[:, 0]] - p[sewn.seam_pairs[:, 1]], axis=1).max())
+    # smooth displacement field per panel
+    delta = tgt[sewn.weld] - p
+    seam = np.zeros(n, bool)
+    seam[sewn.seam_pairs.reshape(-1)] = True
+    vp = np.asarray(sample.mesh.vertex_panel, dtype=np.int64)
+    out = p.copy()
+    for k in np.unique(vp):
+        idx = np.flatnonzero(vp == k)
+        src = idx[seam[idx]]
+        if src.size == 0:
+            continue
+        if np.abs(delta[src]).max() < 1e-9:
+            continue
+        d = np.linalg.norm(p[idx, None, :] - p[None, src, :], axis=2)
+        wt = 1.0 / np.maximum(d, 1e-6) ** 2
+        interp = (wt @ delta[src]) / wt.sum(axis=1, keepdims=True)
+        fade = np.exp(-d.min(axis=1) / falloff)
+        out[idx] = p[idx] + interp * fade[:, None]
+    out[seam] = tgt[sewn.weld[seam]]
+    xz = np.zeros((sewn.n_sim, 2))
+    np.add.at(xz, sewn.weld, out)
+    xz /= np.bincount(sewn.weld, minlength=sewn.n_sim)[:, None]
+    return xz, gap
+
+
+def seam_distance(sewn: SewnMesh, xz: np.ndarray) -> np.ndarray:
+    """Geodesic distance (metres, along mesh edges in the frontal layout) from
+    every simulation vertex to the nearest front-to-back seam vertex; inf if none."""
+    f = sewn.faces
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=0)
+    w = np.linalg.norm(xz[e[:, 0]] - xz[e[:, 1]], axis=1) + 1e-9
+    g = coo_matrix((w, (e[:, 0], e[:, 1])), shape=(sewn.n_sim, sewn.n_sim)).tocsr()
+    src = np.flatnonzero(sewn.side == 0)
+    if src.size == 0:
+        return np.full(sewn.n_sim, np.inf)
+    return dijkstra(g, directed=False, indices=src, min_only=True)
+
+
+def place(
+    sample, sewn: SewnMesh, body_verts: np.ndarray, *, gap: float = 0.015, layer: float = 0.015, spread: float = 1.5
+) -> tuple[np.ndarray, float]:
+    """Initial 3D positions (nw, 3) metres of the sewn garment around the body,
+    and the seam gap before welding (metres). See the module docstring.
+
+    Sleeves overlap the bodice near the armhole in the frontal layout (the flat
+    sleeve cap reaches over the shoulder); sleeve vertices off the seams lie
+    ``layer`` metres further out so that the two layers do not start inside
+    each other."""
+    xz, seam_gap = frontal_layout(sample, sewn)
+    dm = depth_map(body_verts)
+    fy, by = dm.lookup(xz[:, 0], xz[:, 1])
+    yc = 0.5 * (fy + by)
+    h = 0.5 * (by - fy) + gap
+    d = seam_distance(sewn, xz)
+    t = np.clip(d / (spread * h), 0.0, 1.0)
+    prof = np.sin(0.5 * np.pi * t)
+    s = sewn.side.astype(np.float64)
+    roles = [str(getattr(p, "role", "")) for p in sample.panels]
+    vp = np.asarray(sample.mesh.vertex_panel, dtype=np.int64)
+    sleeve_t = np.array([r.startswith("sleeve") for r in roles], dtype=bool)[vp]
+    sleeve = np.zeros(sewn.n_sim, bool)
+    sleeve[sewn.weld[sleeve_t]] = True
+    seam_v = np.zeros(sewn.n_sim, bool)
+    seam_v[sewn.weld[sewn.seam_pairs.reshape(-1)]] = True
+    extra = np.where(sleeve & ~seam_v, layer, 0.0)
+    y = yc + s * (h * prof + extra)
+    x = np.stack([xz[:, 0], y, xz[:, 1]], axis=1)
+    return x, seam_gap

@@ -1,0 +1,143 @@
+"""What a drape returns: status, reason code, vertices and quality figures."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+REASONS = {
+    "build_error": "the simulation model could not be built (bad body mesh or pattern)",
+    "timeout": "the drape ran out of its time budget before settling",
+    "exploded": "NaN positions or the cloth flew apart",
+    "not_static": "the cloth never came to rest (speed or shape still changing)",
+    "penetration": "too much of the cloth ended inside the body",
+    "self_intersection": "the cloth passes through itself",
+    "slid_off": "the garment is not worn where it belongs (slid down or off the arms)",
+    "seam_open": "a seam is open",
+    "overstretched": "edge strain beyond the tolerance",
+}
+"""Failure reason codes and their meaning."""
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Pass/fail thresholds of a drape, in one place."""
+
+    inside_depth_m: float = 0.002
+    """A vertex deeper than this inside the body counts as penetrating."""
+    max_inside_fraction: float = 0.01
+    """Largest share of penetrating vertices for an ok drape."""
+    max_penetration_m: float = 0.03
+    """Largest penetration depth for an ok drape."""
+    max_seam_gap_m: float = 0.005
+    """Largest distance between two sewn copies at the end."""
+    max_strain_p99: float = 0.15
+    """p99 of tensile edge strain."""
+    max_strain: float = 0.40
+    """Largest tensile edge strain."""
+    max_self_intersections: int = 20
+    """Edges crossing a triangle of the cloth."""
+    max_mean_speed: float = 0.03
+    """m/s, mean vertex speed at the end."""
+    max_window_motion_m: float = 0.01
+    """Largest vertex displacement over the last settle window."""
+    max_anchor_drop_m: float = 0.04
+    """Largest mean drop of the waistband / shoulder seams from their placement."""
+    max_sleeve_offset_m: float = 0.10
+    """Largest distance from a point of the upper arm bone to the nearest sleeve vertex."""
+    explode_extent_m: float = 3.0
+    """A drape whose box is larger than this exploded."""
+
+
+@dataclass
+class Quality:
+    """Quality figures of one drape (metres, seconds, m/s)."""
+
+    finite: bool = True
+    extent_m: float = 0.0
+    inside_fraction: float = 0.0
+    """Share of vertices more than ``inside_depth_m`` inside the full-resolution body."""
+    max_penetration_m: float = 0.0
+    seam_gap_before_weld_m: float = 0.0
+    """Largest distance between two sewn copies in the frontal layout, before welding."""
+    seam_gap_m: float = 0.0
+    """Largest distance between two sewn copies in the output (0: welded)."""
+    strain_p99: float = 0.0
+    """p99 of tensile edge strain (len / rest - 1, >= 0)."""
+    strain_max: float = 0.0
+    compression_p01: float = 0.0
+    """1st percentile of edge strain (negative: compression, e.g. gathers)."""
+    self_intersections: int = 0
+    mean_speed: float = 0.0
+    max_speed: float = 0.0
+    window_motion_m: float = 0.0
+    """Largest vertex displacement over the last settle window (shape still changing?)."""
+    anchor_drop_m: float = 0.0
+    """Mean drop of the anchors (waistband top / shoulder seams) from their placement."""
+    anchor_z_m: float = 0.0
+    """Mean height of the anchors at the end."""
+    anchor_target_z_m: float = 0.0
+    """Where they belong: the waist (skirt) or shoulder height (shirt, kimono)."""
+    sleeve_offset_m: float = 0.0
+    """Largest distance from a point of the upper arm bone to the nearest sleeve vertex (0: no sleeves)."""
+    on_arms: bool = True
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
+@dataclass
+class DrapeResult:
+    """The outcome of one drape.
+
+    ``verts``: (n, 3) float32 metres in the pattern's template topology (same
+    count and order as ``sample.mesh.rest_cm``; sewn copies share a position),
+    ``faces``: (m, 3) int32 template faces, ``uv``: (n, 2) from the pattern.
+    ``verts`` is None only when the model could not be built.
+    """
+
+    garment_type: str
+    status: str
+    reason: str | None
+    verts: np.ndarray | None
+    faces: np.ndarray
+    uv: np.ndarray
+    quality: Quality
+    frames: int = 0
+    sim_time_s: float = 0.0
+    seconds: float = 0.0
+    """Wall seconds of the drape (all attempts), kernel compile excluded."""
+    compile_seconds: float = 0.0
+    """Kernel compile/load seconds paid by this drape (0 once the Draper is warm)."""
+    attempts: int = 1
+    settings: dict = field(default_factory=dict)
+    message: str = ""
+    history: list = field(default_factory=list)
+    """One entry per attempt: settings, status, reason, frames, seconds."""
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def report(self) -> dict:
+        """JSON-ready report (no arrays)."""
+        return {
+            "garment_type": self.garment_type,
+            "status": self.status,
+            "reason": self.reason,
+            "reason_text": REASONS.get(self.reason, "") if self.reason else "",
+            "message": self.message,
+            "quality": self.quality.to_dict(),
+            "frames": self.frames,
+            "sim_time_s": self.sim_time_s,
+            "seconds": self.seconds,
+            "compile_seconds": self.compile_seconds,
+            "attempts": self.attempts,
+            "settings": self.settings,
+            "history": self.history,
+            "n_vertices": int(len(self.uv)),
+            "n_faces": int(len(self.faces)),
+        }

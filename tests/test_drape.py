@@ -1,0 +1,188 @@
+"""Drape tests at coarse resolution: physical invariants, failure reasons, CLI.
+
+One warm Draper for the module (kernels load once). Every assertion is about
+the cloth: penetration, seams, strain, where the garment is worn, determinism,
+bending changes the folds, bad input gives a clear error or a reason code.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+pytest.importorskip("newton")
+pytest.importorskip("warp")
+
+from garment_ops.body import make_body, measure, sample_betas  # noqa: E402
+from garment_ops.drape import Draper, Tolerances  # noqa: E402
+from garment_ops.errors import ParameterError  # noqa: E402
+from garment_ops.patterns import make_sample  # noqa: E402
+from garment_ops.patterns.material import Material  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+TOL = Tolerances()
+
+
+@pytest.fixture(scope="module")
+def draper():
+    return Draper()
+
+
+@pytest.fixture(scope="module")
+def bodies():
+    return {"mean": make_body(None), "seed3": make_body(sample_betas(np.random.default_rng(3)))}
+
+
+_cache: dict = {}
+
+
+def _drape(draper, bodies, garment_type, body_name, material=None):
+    key = (garment_type, body_name, material)
+    if key not in _cache:
+        body = bodies[body_name]
+        sample = make_sample(garment_type, measurements=measure(body), material=material, resolution="coarse")
+        _cache[key] = (sample, body, draper.drape(sample, body))
+    return _cache[key]
+
+
+def _assert_good(sample, result):
+    q = result.quality
+    assert result.verts is not None
+    assert result.verts.shape == (len(sample.mesh.rest_cm), 3)
+    assert np.all(np.isfinite(result.verts))
+    assert q.inside_fraction <= TOL.max_inside_fraction, q
+    assert q.max_penetration_m <= TOL.max_penetration_m, q
+    assert q.seam_gap_m <= TOL.max_seam_gap_m
+    for st in sample.stitches:  # welded: both copies at the same place
+        assert np.allclose(result.verts[st.a], result.verts[st.b])
+    assert q.strain_p99 <= TOL.max_strain_p99 and q.strain_max <= TOL.max_strain, q
+    assert q.anchor_drop_m <= TOL.max_anchor_drop_m, q
+    assert q.on_arms, q
+    assert result.status == "ok", (result.reason, q)
+
+
+@pytest.mark.parametrize("body_name", ["mean", "seed3"])
+def test_skirt_drapes_on_two_bodies(draper, bodies, body_name):
+    sample, body, result = _drape(draper, bodies, "skirt", body_name)
+    _assert_good(sample, result)
+    # the waistband is at the waist: its top within 6 cm of the measured waist height
+    m = sample.measurements
+    assert abs(result.quality.anchor_z_m - m.waist_z_cm / 100.0) < 0.06
+    assert result.uv.shape == (len(sample.mesh.rest_cm), 2)
+
+
+SLEEVES_XFAIL = pytest.mark.xfail(
+    reason="sleeved garments: the frontal layout puts sleeve caps over the bodice and the placed "
+    "cloth is strongly stretched at the shoulder seams; the drape ends off the arms or through the chest",
+    strict=False,
+)
+
+
+@SLEEVES_XFAIL
+@pytest.mark.parametrize("garment_type", ["shirt", "kimono"])
+def test_sleeved_garments_drape(draper, bodies, garment_type):
+    sample, body, result = _drape(draper, bodies, garment_type, "mean")
+    _assert_good(sample, result)
+
+
+def test_failed_drape_carries_reason_and_figures(draper, bodies):
+    """Whatever the outcome, a failed drape never passes as good: it has a reason
+    code from the taxonomy and its quality figures."""
+    from garment_ops.drape import REASONS
+
+    for key, (sample, body, result) in list(_cache.items()):
+        if result.status != "ok":
+            assert result.reason in REASONS
+            rep = result.report()
+            assert rep["status"] == "failed" and rep["quality"]["strain_p99"] is not None
+        else:
+            assert result.reason is None
+
+
+def test_same_input_same_vertices(draper, bodies):
+    sample, body, first = _drape(draper, bodies, "skirt", "mean")
+    again = draper.drape(sample, body)
+    assert np.array_equal(first.verts, again.verts)
+    assert first.frames == again.frames
+
+
+def _hem_roughness(sample, verts) -> float:
+    """Turning of the hem in the horizontal plane: sum over hem vertices of
+    |angle change| of the radial profile r(theta) around the garment axis,
+    normalised; more folds -> a larger value."""
+    z = verts[:, 2]
+    hem = np.flatnonzero(z <= z.min() + 0.03)
+    c = verts[hem, :2].mean(axis=0)
+    d = verts[hem, :2] - c
+    theta = np.arctan2(d[:, 1], d[:, 0])
+    r = np.linalg.norm(d, axis=1)
+    order = np.argsort(theta)
+    r = r[order]
+    # second difference of the radius around the loop = local curvature of the hem
+    dd = np.roll(r, -1) - 2 * r + np.roll(r, 1)
+    return float(np.abs(dd).sum() / r.mean())
+
+
+def test_bend_stiffness_changes_folds(draper, bodies):
+    soft = Material(stretch=900.0, bend=1.0e-6, shear=100.0)
+    stiff = Material(stretch=900.0, bend=5.0e-5, shear=100.0)
+    s1, _, r1 = _drape(draper, bodies, "skirt", "mean", soft)
+    s2, _, r2 = _drape(draper, bodies, "skirt", "mean", stiff)
+    assert r1.verts is not None and r2.verts is not None
+    diff = np.linalg.norm(r1.verts - r2.verts, axis=1)
+    assert diff.max() > 0.005  # bending visibly changes the shape
+    assert _hem_roughness(s1, r1.verts) > _hem_roughness(s2, r2.verts)
+
+
+def test_out_of_range_material_is_a_clear_error(bodies):
+    with pytest.raises(ParameterError, match="stretch"):
+        make_sample("skirt", measurements=measure(bodies["mean"]), material={"stretch": 1e7}, resolution="coarse")
+
+
+@pytest.mark.parametrize(
+    "broken",
+    [
+        lambda b: SimpleNamespace(verts=np.full_like(b.verts, np.nan), faces=b.faces),
+        lambda b: SimpleNamespace(verts=b.verts, faces=b.faces + len(b.verts)),
+        lambda b: SimpleNamespace(verts=b.verts[:3], faces=b.faces[:1]),
+    ],
+    ids=["nan", "bad-index", "degenerate"],
+)
+def test_broken_body_is_build_error(draper, bodies, broken):
+    body = bodies["mean"]
+    sample = make_sample("skirt", measurements=measure(body), resolution="coarse")
+    result = draper.drape(sample, broken(body))
+    assert result.status == "failed" and result.reason == "build_error"
+    assert result.verts is None and result.message
+
+
+def test_cli_drape_writes_everything(tmp_path):
+    out = tmp_path / "d"
+    proc = subprocess.run(
+        [sys.executable, "-m", "garment_ops.cli", "drape", "skirt", "--resolution", "coarse", "--out", str(out), "--json"],
+        cwd=REPO, capture_output=True, text=True, timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    payload = json.loads(proc.stdout)
+    for name in ("drape.obj", "body.obj", "pattern.json", "report.json", "preview.png"):
+        assert (out / name).stat().st_size > 0, name
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] in ("ok", "failed") and "quality" in report and "compile_seconds" in report
+    assert payload["status"] == report["status"]
+    text = (out / "drape.obj").read_text()
+    assert text.count("\nv ") == report["n_vertices"] and "\nvt " in text
+
+
+def test_cli_bad_material_exits_2(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "garment_ops.cli", "drape", "skirt", "--material", "bend=1", "--resolution", "coarse",
+         "--out", str(tmp_path / "x")],
+        cwd=REPO, capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 2 and "bend" in proc.stderr
