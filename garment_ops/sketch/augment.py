@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from .config import SketchConfig
 from .strokes import Stroke, stroke_length
@@ -53,6 +52,8 @@ def augment_strokes(
     Returns ``(strokes, width_scale, blur_sigma)``; strokes carry per-point
     widths (relative to ``config.line_width``, before ``width_scale``).
     """
+    from scipy.ndimage import gaussian_filter1d
+
     a = config.augment
     drop_thr = rng.uniform(*a.drop_short_px)
     smooth = rng.uniform(*a.smooth_px)

@@ -147,7 +147,7 @@ def suggestive_mask(
     return kr, same_side & not_head_on & (dwkr > threshold) & (wn > 1e-6)
 
 
-def boundary_segments(verts: np.ndarray, medges: MeshEdges, n_verts: int) -> Segments:
+def boundary_segments(verts: np.ndarray, medges: MeshEdges) -> Segments:
     """Boundary edges (one incident face) as segments; node ids are vertex ids."""
     b = np.flatnonzero(medges.count == 1)
     e = medges.edges[b]

@@ -39,7 +39,8 @@ def extract_strokes(
     Returns strokes whose points are (x, z) in the mesh's unit, kinds
     "contour", "suggestive" and "boundary". ``curv`` may pass a precomputed
     :func:`curvature` (by default that of the mesh after
-    ``config.curvature_smoothing`` Taubin iterations). Raises :class:`~garment_ops.errors.MeshError` on bad meshes.
+    ``config.curvature_smoothing`` Taubin iterations).
+    Raises :class:`~garment_ops.errors.MeshError` on bad meshes.
     """
     v, f = check_mesh(verts, faces)
     vs = taubin_smooth(v, f, config.curvature_smoothing)
@@ -58,7 +59,7 @@ def extract_strokes(
         kr, mask = suggestive_mask(vs, f, fn, area, curv, VIEW, extent, config.sc_threshold, config.sc_min_angle_deg)
         sets.append(("suggestive", zero_set(v, f, medges, kr, mask)))
     if config.boundaries:
-        sets.append(("boundary", boundary_segments(v, medges, len(v))))
+        sets.append(("boundary", boundary_segments(v, medges)))
 
     zside = int(config.size) * int(config.zbuffer_scale)
     s, t = frame_transform(lo, hi, config, size=zside)

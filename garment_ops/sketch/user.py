@@ -241,7 +241,7 @@ def normalize_user_sketch(image, config: SketchConfig = SketchConfig()) -> np.nd
     # A light blur evens out JPEG ringing and ragged edges before thresholding.
     sigma = 0.6 * max(1.0, max(strength.shape) / 512)
     ink = _binarize(gaussian_filter(strength, sigma))
-    ink, factor = _reduce_keep_ink(ink)
+    ink, _ = _reduce_keep_ink(ink)
     strokes = skeleton_strokes(ink)
     if not strokes:
         raise SketchImageError("no strokes found: the image is empty")
