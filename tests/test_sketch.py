@@ -225,6 +225,16 @@ def test_config_size_and_line_width():
         SketchConfig(size=4)
 
 
+def test_config_round_trips_through_json():
+    import json
+
+    cfg = SketchConfig(size=160, line_width=1.5)
+    back = SketchConfig.from_dict(json.loads(json.dumps(cfg.to_dict())))
+    assert back == cfg
+    with pytest.raises(GarmentError):
+        SketchConfig.from_dict({"size": 224, "colour": "red"})
+
+
 def test_hog_descriptor():
     v, f = sphere(1.0, 24)
     img = render_sketch(v, f)

@@ -7,7 +7,8 @@ ranges of the seeded augmentation. ``dataclasses.asdict(config)`` is plain JSON.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
 
 from garment_ops.errors import GarmentError
 
@@ -94,3 +95,23 @@ class SketchConfig:
             raise GarmentError(f"fill must be in [0.1, 1], got {self.fill}")
         if self.zbuffer_scale < 1 or self.supersample < 1:
             raise GarmentError("zbuffer_scale and supersample must be >= 1")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-able values (for dataset attributes)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "SketchConfig":
+        """Inverse of :meth:`to_dict`; unknown keys raise :class:`GarmentError`."""
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise GarmentError(f"unknown sketch config keys: {sorted(unknown)}")
+        kw = dict(data)
+        if isinstance(kw.get("augment"), dict):
+            aug_known = {f.name for f in fields(AugmentConfig)}
+            bad = set(kw["augment"]) - aug_known
+            if bad:
+                raise GarmentError(f"unknown augment config keys: {sorted(bad)}")
+            kw["augment"] = AugmentConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in kw["augment"].items()})
+        return cls(**kw)
