@@ -1,7 +1,15 @@
 """Cloth material: the three stiffness parameters shared by all garment types.
 
-These are physical values handed to the cloth solver (see ``garment_ops.drape``).
-Ranges are log-scaled because real fabrics span decades of stiffness.
+These are physical values handed to the cloth solver; the mapping to Style3D's
+``tri_aniso_ke`` / ``edge_aniso_ke`` is in :mod:`garment_ops.drape.stiffness`
+(stretch and shear are membrane stiffnesses, force per unit width per unit
+strain; bend is a bending rigidity, moment per unit width per unit curvature;
+``edge_aniso_ke = bend / 3.2``). Ranges are log-scaled because real fabrics span
+decades of stiffness: Kawabata bending rigidity runs from ~1e-6 N*m (chiffon)
+to ~5e-5 N*m (denim); shear stiffness 0.5-5 gf/cm/deg is ~30-300 N/m; the
+initial (low-strain) tensile stiffness of woven and knitted apparel fabrics is
+a few hundred to a few thousand N/m. Areal density is fixed
+(``garment_ops.drape.stiffness.DENSITY``).
 """
 
 from __future__ import annotations
