@@ -317,3 +317,24 @@ def test_a_draped_skirt_reads_as_silhouette_hem_and_vertical_folds():
     img = render_sketch(v, f)
     ink = (img < 0.5).mean()
     assert 0.02 < ink < 0.12  # a line drawing, not a filled shape or an empty page
+
+
+def test_seams_repeated_for_uvs_are_welded_not_drawn():
+    n_around, n_along = 96, 30
+    v, f = skirt(seed=7, n_around=n_around, n_along=n_along)
+    # Split the tube along grid column c (in front, near x = 0.3 R): faces of
+    # column c get their own copies of its vertices, as an OBJ with UVs stores
+    # a seam. Face k of each half of the grid belongs to column k // (n_along - 1).
+    c = n_around * 3 // 4 + 5
+    column = (np.arange(len(f)) % (n_around * (n_along - 1))) // (n_along - 1)
+    seam = np.arange(c * n_along, (c + 1) * n_along)
+    remap = np.arange(len(v))
+    remap[seam] = len(v) + np.arange(n_along)
+    v2 = np.concatenate([v, v[seam]])
+    f2 = np.where((column == c)[:, None], remap[f], f)
+    assert np.sum(np.isin(f2, remap[seam])) > 0 and np.sum(np.isin(f2, seam)) > 0
+    a = render_sketch(v, f)
+    b = render_sketch(v2, f2)
+    assert np.mean(np.abs(a - b)) < 1e-3
+    unwelded = render_sketch(v2, f2, SketchConfig(weld_tolerance=0.0))
+    assert np.mean(np.abs(a - unwelded)) > 2e-3  # the seam would be drawn

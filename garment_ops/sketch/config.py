@@ -64,6 +64,9 @@ class SketchConfig:
     """Suggestive contours need ``D_w kr * L**2 > sc_threshold`` (L: projected bbox diagonal)."""
     sc_min_angle_deg: float = 15.0
     """Suggestive contours need the angle between normal and view above this (not head-on)."""
+    weld_tolerance: float = 1e-5
+    """Vertices closer than this fraction of the bbox diagonal are merged first
+    (seams repeated for UVs are not boundaries); 0 disables."""
     curvature_smoothing: int = 2
     """Taubin smoothing iterations of a copy of the mesh used for normals and
     curvature (0: none). Removes vertex-scale noise, keeps folds."""

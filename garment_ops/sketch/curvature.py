@@ -19,7 +19,7 @@ import numpy as np
 
 from garment_ops.errors import MeshError
 
-__all__ = ["Curvature", "curvature", "face_normals", "vertex_normals", "check_mesh", "taubin_smooth"]
+__all__ = ["Curvature", "curvature", "face_normals", "vertex_normals", "check_mesh", "taubin_smooth", "weld"]
 
 
 @dataclass(frozen=True)
@@ -219,3 +219,32 @@ def taubin_smooth(verts: np.ndarray, faces: np.ndarray, iterations: int, lam: fl
         for step in (lam, mu):
             v = v + step * ((adj @ v) * inv[:, None] - v)
     return v
+
+
+def weld(verts: np.ndarray, faces: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Merge vertices closer than ``tolerance`` x the bounding-box diagonal.
+
+    Meshes written with UVs (``drape.obj``) repeat the vertices along seams;
+    unwelded, each seam would be a boundary and break the normals. Faces that
+    collapse are dropped. Returns new ``(verts, faces)``.
+    """
+    if tolerance <= 0 or len(verts) < 2:
+        return verts, faces
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    diag = float(np.linalg.norm(verts.max(axis=0) - verts.min(axis=0)))
+    pairs = cKDTree(verts).query_pairs(tolerance * max(diag, 1e-300), output_type="ndarray")
+    if len(pairs) == 0:
+        return verts, faces
+    n = len(verts)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    counts = np.bincount(label)
+    merged = np.zeros((len(counts), 3))
+    for k in range(3):
+        merged[:, k] = np.bincount(label, weights=verts[:, k]) / counts
+    f = label[faces]
+    ok = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])
+    return merged, f[ok]

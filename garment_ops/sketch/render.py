@@ -17,7 +17,7 @@ import numpy as np
 from .augment import augment_strokes, jitter_config
 from .config import SketchConfig
 from .contours import Segments, boundary_segments, chain, mesh_edges, suggestive_mask, zero_set
-from .curvature import Curvature, check_mesh, curvature, face_normals, taubin_smooth
+from .curvature import Curvature, check_mesh, curvature, face_normals, taubin_smooth, weld
 from .strokes import Stroke, draw_strokes, frame_strokes, frame_transform, stroke_length
 from .visibility import rasterize_depth, visible
 
@@ -38,11 +38,14 @@ def extract_strokes(
     verts: (n, 3) float, any length unit (metres for drapes); faces: (m, 3) int.
     Returns strokes whose points are (x, z) in the mesh's unit, kinds
     "contour", "suggestive" and "boundary". ``curv`` may pass a precomputed
-    :func:`curvature` (by default that of the mesh after
-    ``config.curvature_smoothing`` Taubin iterations).
+    :func:`curvature` of exactly these vertices (by default the mesh is first
+    welded, ``config.weld_tolerance``, and its curvature is that of the mesh
+    after ``config.curvature_smoothing`` Taubin iterations).
     Raises :class:`~garment_ops.errors.MeshError` on bad meshes.
     """
     v, f = check_mesh(verts, faces)
+    if curv is None:
+        v, f = weld(v, f, config.weld_tolerance)
     vs = taubin_smooth(v, f, config.curvature_smoothing)
     if curv is None:
         curv = curvature(vs, f)
