@@ -155,3 +155,21 @@ def test_unevenly_lit_photographed_page(rendered):
     assert s_img["width"] == pytest.approx(s_ref["width"], rel=0.15)
     assert np.all(np.abs(s_img["box"] - s_ref["box"]) <= 3.0)
     assert max(chamfer(img, ref)) < 1.5
+
+
+def test_a_photo_of_a_filled_object_is_rejected():
+    yy, xx = np.mgrid[0:400, 0:600]
+    blob = ((xx - 300) / 120.0) ** 2 + ((yy - 200) / 70.0) ** 2 < 1.0
+    shade = 40 + 60 * (xx / 600.0)
+    a = np.where(blob, shade, 250.0)
+    a = np.repeat(a[..., None], 3, axis=2) + np.random.default_rng(0).normal(0, 2, (400, 600, 3))
+    with pytest.raises(SketchImageError, match="filled shape or a photo"):
+        normalize_user_sketch(np.clip(a, 0, 255).astype(np.uint8))
+
+
+def test_a_very_large_scan_with_thin_lines(rendered):
+    ref, strokes = rendered
+    im = hand_drawn(strokes, canvas=(5000, 4200), scale=18.0, offset=(500, 300), width=4, ink=(0, 0, 0), background=(255, 255, 255))
+    img = normalize_user_sketch(im, CFG)
+    assert np.all(np.abs(stats(img)["box"] - stats(ref)["box"]) <= 3.0)
+    assert max(chamfer(img, ref)) < 1.5

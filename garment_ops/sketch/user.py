@@ -27,6 +27,10 @@ MIN_CONTRAST = 0.2
 """Strokes must differ from the background by at least this (0..1 colour distance)."""
 MAX_INK_FRACTION = 0.25
 """More ink than this fraction of the image is not a line drawing."""
+MAX_WIDTH_FRACTION = 0.12
+"""Strokes wider than this fraction of the drawing's diagonal make a filled shape."""
+MAX_INPUT_SIDE = 2048
+"""Larger inputs are box-reduced to at most this side before anything else."""
 
 
 def _to_rgb_alpha(image) -> tuple[np.ndarray, np.ndarray | None]:
@@ -38,6 +42,9 @@ def _to_rgb_alpha(image) -> tuple[np.ndarray, np.ndarray | None]:
     if isinstance(image, Image.Image):
         has_alpha = image.mode in ("RGBA", "LA", "PA") or (image.mode == "P" and "transparency" in image.info)
         im = image.convert("RGBA" if has_alpha else "RGB")
+        factor = int(np.ceil(max(im.size) / MAX_INPUT_SIDE))
+        if factor > 1:  # a box filter keeps thin strokes as fainter lines
+            im = im.reduce(factor)
         a = np.asarray(im, dtype=np.float32) / 255.0
     else:
         a = np.asarray(image)
@@ -48,6 +55,10 @@ def _to_rgb_alpha(image) -> tuple[np.ndarray, np.ndarray | None]:
             a = np.repeat(a[..., None], 3, axis=2)
         if a.ndim != 3 or a.shape[2] not in (3, 4):
             raise SketchImageError(f"an image array must be (h, w), (h, w, 3) or (h, w, 4), got {a.shape}")
+        factor = int(np.ceil(max(a.shape[:2]) / MAX_INPUT_SIDE))
+        if factor > 1:
+            h2, w2 = a.shape[0] // factor * factor, a.shape[1] // factor * factor
+            a = a[:h2, :w2].reshape(h2 // factor, factor, w2 // factor, factor, -1).mean(axis=(1, 3))
         has_alpha = a.shape[2] == 4
     if a.shape[0] < 8 or a.shape[1] < 8:
         raise SketchImageError(f"the image is too small ({a.shape[1]}x{a.shape[0]} px)")
@@ -111,9 +122,13 @@ def _background_field(rgb: np.ndarray, strength: np.ndarray) -> np.ndarray | Non
             return None
     uu = (np.arange(w) / max(w - 1, 1)) * 2 - 1
     vv = (np.arange(h) / max(h - 1, 1)) * 2 - 1
-    U, V = np.meshgrid(uu, vv)
-    full = np.stack([np.ones_like(U), U, V, U * U, U * V, V * V], axis=-1)
-    return full @ coef
+    out = np.empty((h, w, 3), dtype=np.float32)
+    for c in range(3):
+        k = coef[:, c]
+        row = (k[0] + k[1] * uu + k[3] * uu * uu).astype(np.float32)
+        out[..., c] = row[None, :] + ((k[2] + k[5] * vv) * vv).astype(np.float32)[:, None]
+        out[..., c] += (k[4] * vv).astype(np.float32)[:, None] * uu.astype(np.float32)[None, :]
+    return out
 
 
 def _binarize(strength: np.ndarray) -> np.ndarray:
@@ -145,9 +160,18 @@ def _check_line_drawing(ink: np.ndarray, skel: np.ndarray) -> None:
         raise SketchImageError(
             f"this looks like a photo or noise, not a line drawing ({n} separate specks of ink)"
         )
-    width = ink.sum() / max(skel.sum(), 1)
-    if width > 0.08 * float(np.hypot(*ink.shape)):
-        raise SketchImageError("this looks like a filled shape or photo, not a line drawing (strokes too wide)")
+    # Stroke width along the centre lines, relative to the drawing's size:
+    # a few per cent for line drawings, tens of per cent for filled shapes.
+    from scipy.ndimage import distance_transform_edt
+
+    rr, cc = np.nonzero(ink)
+    extent = float(np.hypot(np.ptp(rr) + 1, np.ptp(cc) + 1))
+    width = 2.0 * float(np.median(distance_transform_edt(ink)[skel]))
+    if width > MAX_WIDTH_FRACTION * extent:
+        raise SketchImageError(
+            "this looks like a filled shape or a photo, not a line drawing "
+            f"(strokes {width:.0f} px wide on a drawing {extent:.0f} px across)"
+        )
 
 
 def _reduce_keep_ink(ink: np.ndarray) -> tuple[np.ndarray, int]:
