@@ -254,9 +254,10 @@ def normalize_user_sketch(image, config: SketchConfig = SketchConfig()) -> np.nd
     """A hand-drawn sketch in the framing, line width and contrast of rendered ones.
 
     image: a path (PNG, JPEG or anything PIL reads), a PIL image, or an array
-    (h, w), (h, w, 3) or (h, w, 4) (uint8 or float in [0, 1]). Dark-on-light and
-    coloured strokes on any uniform background, or opaque strokes on a
-    transparent background. Returns (size, size) float32 in [0, 1], white = 1.
+    (h, w), (h, w, 3) or (h, w, 4) (uint8 or float in [0, 1]). Dark, light or
+    coloured strokes on a plain or unevenly lit background of any colour, or
+    opaque strokes on a transparent background; inputs above 2048 px a side
+    are box-reduced first. Returns (size, size) float32 in [0, 1], white = 1.
     Raises :class:`SketchImageError` for a non-image, an empty or photo-like image.
     """
     from scipy.ndimage import gaussian_filter
