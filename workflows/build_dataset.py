@@ -1,0 +1,541 @@
+"""Build a garment dataset on Ray: ``python -m workflows.build_dataset --config FILE``.
+
+The same entrypoint runs embedded (no address: a local Ray is started with
+``workers`` CPUs) and under ``ray job submit`` (RAY_ADDRESS is set, or
+``--address``). Data flows one way: the driver creates or grows the Zarr store,
+then one Ray task per pending sample (one CPU each) makes the sample from
+(seed, type, index), drapes it with its worker process's warm Draper, renders
+its sketches and writes its own chunks, the status last.
+
+Why tasks and not actors: Ray reuses a worker process for the tasks of one job,
+so a per-process Draper stays warm across samples (kernels compile once per
+process, from Warp's disk cache after the first), and Ray retries a task whose
+worker process or node died (``max_retries``) and schedules it on any node with
+a free CPU, with no actor pool to restart or rebalance. A retried task skips a
+sample whose status was already written.
+
+Faults: a sample that still fails after its retries is recorded as failed with
+its reason (``worker_lost``, ``hard_timeout``, ``task_error``); Ctrl-C or
+``ray job stop`` (SIGTERM) cancels what is in flight and leaves a consistent
+store: what was finished is ok or failed, the rest is pending and the next run
+on the same store continues there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import logging
+import math
+import os
+import signal
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from garment_ops.dataset import store as S
+from garment_ops.dataset.config import BuildConfig, load_config
+from garment_ops.errors import GarmentError
+
+log = logging.getLogger("garment.build")
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+# ---------------------------------------------------------------- the Ray task
+
+_WORKER: dict = {}
+
+
+def _worker_draper(config: BuildConfig):
+    """This process's warm Draper (built on first use, kept for later tasks)."""
+    from garment_ops.dataset.pipeline import drape_settings
+    from garment_ops.drape import Draper
+
+    key = repr(drape_settings(config))
+    if _WORKER.get("key") != key:
+        d = Draper(drape_settings(config))
+        _WORKER.update(key=key, draper=d, compile_s=d.warm_up())
+    return _WORKER["draper"]
+
+
+def simulate_sample(config_dict: dict, url: str, garment_type: str, index: int) -> dict:
+    """Body of the Ray task: build sample ``index`` of ``garment_type`` into the store."""
+    from garment_ops.dataset.config import from_dict
+    from garment_ops.dataset.pipeline import build_sample
+
+    t0 = time.perf_counter()
+    config = from_dict(config_dict)
+    warm = "draper" in _WORKER
+    draper = _worker_draper(config)
+    startup = time.perf_counter() - t0
+    grp = S.open_root(url, "r+", config.storage_options)[garment_type]
+    out = build_sample(config, draper, grp, garment_type, index)
+    out["seconds"]["worker_start"] = 0.0 if warm else startup
+    out["seconds"]["task"] = time.perf_counter() - t0
+    out["pid"] = os.getpid()
+    return out
+
+
+# ---------------------------------------------------------------- progress
+
+
+class Progress:
+    """Samples done and failed, rate and ETA: a tqdm bar in a terminal,
+    a log line every ``interval`` seconds otherwise (job logs)."""
+
+    def __init__(self, total: int, already: int, interval: float, tty: bool | None = None):
+        self.total, self.already, self.interval = total, already, interval
+        self.ok = self.failed = 0
+        self.reasons: collections.Counter = collections.Counter()
+        self.t0 = time.monotonic()
+        self.last = self.t0
+        tty = sys.stderr.isatty() if tty is None else tty
+        self.bar = None
+        if tty:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="sample", desc="build", dynamic_ncols=True)
+
+    @property
+    def done(self) -> int:
+        return self.ok + self.failed
+
+    def rate_per_min(self) -> float:
+        dt = time.monotonic() - self.t0
+        return 60.0 * self.done / dt if dt > 0 else 0.0
+
+    def eta_s(self) -> float:
+        r = self.rate_per_min() / 60.0
+        return (self.total - self.done) / r if r > 0 else math.inf
+
+    def line(self) -> str:
+        eta = self.eta_s()
+        eta_txt = "?" if not math.isfinite(eta) else _hms(eta)
+        return (f"build: {self.done}/{self.total} this run (ok {self.ok}, failed {self.failed}), "
+                f"{self.already} done before; {self.rate_per_min():.1f} samples/min, ETA {eta_txt}")
+
+    def update(self, status: str, reason: str | None) -> None:
+        if status == "ok":
+            self.ok += 1
+        else:
+            self.failed += 1
+            self.reasons[reason or "?"] += 1
+        if self.bar is not None:
+            self.bar.update(1)
+            self.bar.set_postfix(ok=self.ok, failed=self.failed, refresh=False)
+
+    def tick(self, force: bool = False) -> None:
+        now = time.monotonic()
+        if self.bar is None and (force or now - self.last >= self.interval):
+            self.last = now
+            print(self.line(), flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _hms(s: float) -> str:
+    s = int(s)
+    return f"{s // 3600}h{(s % 3600) // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
+
+
+# ---------------------------------------------------------------- MLflow
+
+
+class Tracker:
+    """One MLflow run per build (a resumed build with the same config continues its run)."""
+
+    def __init__(self, uri: str | None, experiment: str):
+        self.uri = uri
+        self.experiment = experiment
+        self.run_id: str | None = None
+        self.step = 0
+
+    @property
+    def on(self) -> bool:
+        return self.uri is not None
+
+    def start(self, config: BuildConfig, url: str, code_version: str, previous: dict | None) -> None:
+        if not self.on:
+            return
+        os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+        import mlflow
+
+        mlflow.set_tracking_uri(self.uri)
+        exp = mlflow.get_experiment_by_name(self.experiment)
+        if exp is None:
+            loc = _artifact_location(self.uri)
+            try:
+                mlflow.create_experiment(self.experiment, artifact_location=loc)
+            except Exception:  # another build created it meanwhile  # noqa: BLE001
+                pass
+            exp = mlflow.get_experiment_by_name(self.experiment)
+        params = _flatten(config.to_dict())
+        if previous and previous.get("mlflow_uri") == self.uri and previous.get("config") == params:
+            try:
+                mlflow.start_run(run_id=previous["run_id"])
+                self.run_id = previous["run_id"]
+                self.step = int(previous.get("step", 0))
+                mlflow.set_tag("resumed", "true")
+                return
+            except Exception:  # the run is gone: start a new one  # noqa: BLE001
+                pass
+        run = mlflow.start_run(experiment_id=exp.experiment_id, run_name=f"{config.name}-{time.strftime('%Y%m%d-%H%M%S')}")
+        self.run_id = run.info.run_id
+        mlflow.log_params(params)
+        mlflow.set_tags({"store": url, "code_version": code_version, "kind": "dataset-build"})
+
+    def metrics(self, values: dict) -> None:
+        if not self.on or self.run_id is None:
+            return
+        import mlflow
+
+        self.step += 1
+        mlflow.log_metrics({k: float(v) for k, v in values.items() if v is not None and math.isfinite(float(v))},
+                           step=self.step)
+
+    def finish(self, url: str, storage_options: dict, summary: dict, status: str) -> None:
+        if not self.on or self.run_id is None:
+            return
+        import mlflow
+
+        from garment_ops.dataset.review import contact_sheet, failures
+
+        with tempfile.TemporaryDirectory() as tmp:
+            d = Path(tmp)
+            if contact_sheet(url, d / "contact_sheet.png", n=8, storage_options=storage_options):
+                mlflow.log_artifact(str(d / "contact_sheet.png"))
+            (d / "failures.json").write_text(json.dumps(failures(url, storage_options), indent=1))
+            (d / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
+            mlflow.log_artifact(str(d / "failures.json"))
+            mlflow.log_artifact(str(d / "summary.json"))
+        mlflow.end_run(status=status)
+
+
+def _artifact_location(uri: str) -> str | None:
+    """Absolute artifact root next to a sqlite/file tracking store (None: the server decides)."""
+    if uri.startswith("sqlite:///"):
+        return Path(uri[len("sqlite:///"):]).resolve().parent.joinpath("mlartifacts").as_uri()
+    if uri.startswith("file:"):
+        return uri.rstrip("/") + "-artifacts"
+    return None
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and v:
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = json.dumps(v) if isinstance(v, (list, dict)) else str(v)
+    return out
+
+
+def resolve_mlflow_uri(config: BuildConfig, url: str) -> str | None:
+    """The tracking URI: the config's; "off" disables; default: sqlite next to a local store."""
+    uri = config.mlflow_uri
+    if uri in ("off", "none", ""):
+        return None
+    if uri is None:
+        if S.is_remote(url):
+            log.warning("no mlflow_uri for a remote store: MLflow logging is off")
+            return None
+        return "sqlite:///" + str(Path(url).parent / "mlflow.db")
+    if uri.startswith("sqlite:///") and not uri.startswith("sqlite:////"):
+        raise GarmentError(f"mlflow_uri {uri} is relative: give an absolute sqlite:////path/mlflow.db")
+    return uri
+
+
+# ---------------------------------------------------------------- the driver
+
+
+def code_version() -> str:
+    import subprocess
+
+    import garment_ops
+
+    v = garment_ops.__version__
+    try:
+        sha = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+        if sha:
+            v += f"+g{sha}" + (".dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return os.environ.get("GARMENT_CODE_VERSION", v)
+
+
+@dataclass
+class BuildReport:
+    """What one build invocation did."""
+
+    store: str
+    status: str
+    """"finished" or "interrupted"."""
+    submitted: int = 0
+    ok: int = 0
+    failed: int = 0
+    skipped: int = 0
+    reasons: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+    cpus: float = 0.0
+    seconds: dict = field(default_factory=dict)
+    """Sums over tasks: spec, drape, compile, sketch, write, worker_start, task."""
+    run_id: str | None = None
+    summary: dict = field(default_factory=dict)
+
+    def shares(self) -> dict:
+        """Share of the workers' wall time (cpus x wall) by phase; "outside" is
+        everything but drape (incl. kernel compile) and sketch rendering."""
+        busy = max(self.cpus, 1.0) * self.wall_s if self.wall_s > 0 else 0.0
+        if busy <= 0:
+            return {}
+        s = self.seconds
+        sim = s.get("drape", 0.0) + s.get("compile", 0.0) + s.get("worker_start", 0.0)
+        render = s.get("sketch", 0.0)
+        return {"simulation": sim / busy, "rendering": render / busy, "spec": s.get("spec", 0.0) / busy,
+                "store_writes": s.get("write", 0.0) / busy, "outside_sim_render": 1.0 - (sim + render) / busy}
+
+    def to_dict(self) -> dict:
+        d = dict(self.__dict__)
+        d["shares"] = self.shares()
+        d["samples_per_min"] = 60.0 * (self.ok + self.failed) / self.wall_s if self.wall_s > 0 else 0.0
+        return d
+
+
+def _init_ray(address: str | None, workers: int | None):
+    """Connect to a cluster (address or RAY_ADDRESS) or start an embedded one. Returns True if we started it."""
+    import ray
+
+    if ray.is_initialized():
+        return False
+    addr = address or os.environ.get("RAY_ADDRESS")
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    if addr:
+        ray.init(address=addr, log_to_driver=True)
+    else:
+        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=True)
+    return True
+
+
+class _Stop(Exception):
+    pass
+
+
+def run_build(config: BuildConfig, *, address: str | None = None, tty: bool | None = None,
+              max_inflight: int | None = None) -> BuildReport:
+    """Create or grow the store, simulate every pending sample on Ray, log to MLflow."""
+    import ray
+
+    url = S.normalise_url(config.store)
+    config = config.replace(store=url)
+    version = code_version()
+    before = S.prepare(config, url, version, config.storage_options)
+    root = S.open_root(url, "r+", config.storage_options)
+    todo, already = [], 0
+    for t in config.garment_types:
+        status = root[t]["status"][: config.samples_per_type]
+        already += int((status != S.PENDING).sum())
+        todo += [(int(i), t) for i in range(config.samples_per_type) if status[i] == S.PENDING]
+    todo.sort()  # interleave the types: index-major
+    log.info("store %s: %s allocated before, %d finished, %d to build", url, before, already, len(todo))
+
+    started = _init_ray(address, config.workers)
+    cpus = float(ray.cluster_resources().get("CPU", 1.0))
+    tracker = Tracker(resolve_mlflow_uri(config, url), config.mlflow_experiment)
+    previous = dict(root.attrs).get("mlflow")
+    tracker.start(config, url, version, previous)
+    if tracker.run_id:
+        root.attrs.update({"mlflow": {"run_id": tracker.run_id, "mlflow_uri": tracker.uri,
+                                      "config": _flatten(config.to_dict()), "step": tracker.step}})
+
+    task = ray.remote(simulate_sample).options(
+        num_cpus=1, max_retries=config.max_task_retries, retry_exceptions=[OSError], name="simulate_sample")
+    cfg_ref = ray.put(config.to_dict())
+    hard_timeout = 3.0 * config.time_budget_s + 120.0
+    limit = max_inflight or max(2, int(2 * cpus))
+    report = BuildReport(store=url, status="finished", cpus=min(cpus, max(1, len(todo))))
+    seconds: collections.Counter = collections.Counter()
+    progress = Progress(len(todo), already, config.progress_interval_s, tty)
+    queue = collections.deque(todo)
+    inflight: dict = {}
+
+    def record_failure(t: str, i: int, reason: str) -> None:
+        grp = root[t]
+        if int(grp["status"][i]) == S.PENDING:
+            from garment_ops.dataset.specs import sample_seed
+
+            S.write_sample(grp, i, S.SampleRecord(S.FAILED, reason, sample_seed(config.seed, t, i)))
+        report.failed += 1
+        report.reasons[reason] = report.reasons.get(reason, 0) + 1
+        progress.update("failed", reason)
+
+    old_term = signal.getsignal(signal.SIGTERM)
+
+    def on_term(signum, frame):  # ray job stop sends SIGTERM: stop like Ctrl-C
+        raise KeyboardInterrupt
+
+    in_main = _in_main_thread()
+    if in_main:
+        signal.signal(signal.SIGTERM, on_term)
+    t0 = time.monotonic()
+    last_metrics = t0
+    try:
+        while queue or inflight:
+            while queue and len(inflight) < limit:
+                i, t = queue.popleft()
+                inflight[task.remote(cfg_ref, url, t, i)] = (t, i, time.monotonic())
+                report.submitted += 1
+            ready, _ = ray.wait(list(inflight), num_returns=1, timeout=1.0)
+            for ref in ready:
+                t, i, _ = inflight.pop(ref)
+                try:
+                    res = ray.get(ref)
+                except ray.exceptions.TaskCancelledError:
+                    record_failure(t, i, "hard_timeout")
+                    continue
+                except (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError,
+                        ray.exceptions.ObjectLostError, ray.exceptions.OwnerDiedError):
+                    record_failure(t, i, "worker_lost")
+                    continue
+                except ray.exceptions.RayTaskError as exc:
+                    log.error("sample %s %d raised: %s", t, i, str(exc).splitlines()[-1] if str(exc) else exc)
+                    record_failure(t, i, "task_error")
+                    continue
+                if res.get("skipped"):
+                    report.skipped += 1
+                for k, v in res.get("seconds", {}).items():
+                    seconds[k] += float(v)
+                if res["status"] == "ok":
+                    report.ok += 1
+                else:
+                    report.failed += 1
+                    report.reasons[res["reason"]] = report.reasons.get(res["reason"], 0) + 1
+                progress.update(res["status"], res.get("reason"))
+            now = time.monotonic()
+            for ref, (t, i, since) in list(inflight.items()):
+                if now - since > hard_timeout:
+                    log.warning("sample %s %d ran %.0f s (> %.0f s): cancelling it", t, i, now - since, hard_timeout)
+                    ray.cancel(ref, force=True)
+                    inflight[ref] = (t, i, math.inf)  # cancel once
+            progress.tick()
+            if now - last_metrics >= max(5.0, config.progress_interval_s):
+                last_metrics = now
+                tracker.metrics(_live_metrics(progress, already))
+    except KeyboardInterrupt:
+        report.status = "interrupted"
+        log.warning("interrupted: cancelling %d samples in flight; finished samples are kept", len(inflight))
+        for ref in inflight:
+            ray.cancel(ref, force=True)
+        print("build: interrupted; run the same command again to continue", file=sys.stderr, flush=True)
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, old_term)
+        progress.close()
+        report.wall_s = time.monotonic() - t0
+        report.seconds = dict(seconds)
+        report.run_id = tracker.run_id
+        if report.status == "finished":
+            progress.tick(force=True)
+        report.summary = S.summary(url, config.storage_options, with_size=True)
+        S.add_build_record(url, {
+            "status": report.status, "started_at": time.time() - report.wall_s, "wall_s": report.wall_s,
+            "ok": report.ok, "failed": report.failed, "code_version": version, "mlflow_run_id": tracker.run_id,
+            "samples_per_type": config.samples_per_type,
+        }, config.storage_options)
+        final = _live_metrics(progress, already)
+        final.update({f"failed.{k}": v for k, v in report.reasons.items()})
+        final.update({f"share.{k}": v for k, v in report.shares().items()})
+        final.update({"wall_s": report.wall_s, "cpus": report.cpus,
+                      "store_ok": report.summary["totals"]["ok"], "store_failed": report.summary["totals"]["failed"],
+                      "store_pending": report.summary["totals"]["pending"]})
+        if tracker.run_id:
+            tracker.metrics(final)
+            root.attrs.update({"mlflow": {**dict(root.attrs).get("mlflow", {}), "step": tracker.step}})
+            tracker.finish(url, config.storage_options, report.to_dict(),
+                           "FINISHED" if report.status == "finished" else "KILLED")
+        if started:
+            ray.shutdown()
+    return report
+
+
+def _in_main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _live_metrics(p: Progress, already: int) -> dict:
+    return {"samples_done": p.done, "samples_ok": p.ok, "samples_failed": p.failed,
+            "samples_per_min": p.rate_per_min(), "samples_finished_total": already + p.done}
+
+
+# ---------------------------------------------------------------- command line
+
+
+def format_summary(s: dict) -> str:
+    """A short table of a store summary (``garment dataset info``)."""
+    lines = [f"dataset {s['store']}  (seed {s.get('seed')}, {s.get('resolution')} resolution, code {s.get('code_version')})"]
+    lines.append(f"{'type':8} {'samples':>8} {'ok':>7} {'failed':>7} {'pending':>8} {'train ok':>9} {'test ok':>8}  failure reasons")
+    for t, p in s["types"].items():
+        reasons = ", ".join(f"{k} {v}" for k, v in p["failure_reasons"].items()) or "-"
+        lines.append(f"{t:8} {p['samples']:>8} {p['ok']:>7} {p['failed']:>7} {p['pending']:>8} "
+                     f"{p['split']['train']['ok']:>9} {p['split']['test']['ok']:>8}  {reasons}")
+    tot = s["totals"]
+    lines.append(f"{'total':8} {tot['samples']:>8} {tot['ok']:>7} {tot['failed']:>7} {tot['pending']:>8}")
+    sizes = "; ".join(f"{t} {p['n_vertices']} vertices, {p['sketches_per_drape']} sketches of {p['sketch_size']} px"
+                      for t, p in s["types"].items())
+    b = s.get("bytes")
+    lines.append(f"sizes: {sizes}; store {b / 1e6:.1f} MB" if b is not None else f"sizes: {sizes}")
+    return "\n".join(lines)
+
+
+def add_build_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", required=True, metavar="FILE", help="build config (YAML or JSON; see configs/)")
+    p.add_argument("--store", metavar="URL", help="override the config's store (a path or an fsspec URL)")
+    p.add_argument("--mlflow-uri", metavar="URI", help="override the config's MLflow tracking URI ('off' disables)")
+    p.add_argument("--address", metavar="ADDR", help="Ray cluster address (default: RAY_ADDRESS, else start a local Ray)")
+    p.add_argument("--samples-per-type", type=int, metavar="N", help="override samples_per_type (growing appends)")
+    p.add_argument("--workers", type=int, metavar="N", help="CPUs of the embedded Ray (default: the config's, else all)")
+    p.add_argument("--json", action="store_true", help="print the build report as JSON")
+
+
+def build_from_args(args: argparse.Namespace) -> int:
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    config = load_config(args.config, store=args.store, mlflow_uri=args.mlflow_uri,
+                         samples_per_type=args.samples_per_type, workers=args.workers)
+    report = run_build(config, address=args.address)
+    if args.json:
+        print(json.dumps(report.to_dict(), indent=2, default=str))
+    else:
+        d = report.to_dict()
+        print(f"build {report.status}: {report.ok} ok, {report.failed} failed this run in {report.wall_s:.0f} s "
+              f"({d['samples_per_min']:.1f} samples/min on {report.cpus:g} CPUs)")
+        print(format_summary(report.summary))
+        if report.run_id:
+            uri = resolve_mlflow_uri(config, report.store)
+            print(f"MLflow run {report.run_id}: review it with  mlflow ui --backend-store-uri {uri} --host 127.0.0.1")
+    return 0 if report.status == "finished" else 130
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m workflows.build_dataset", description=__doc__.split("\n\n")[0])
+    add_build_args(p)
+    args = p.parse_args(argv)
+    try:
+        return build_from_args(args)
+    except GarmentError as exc:
+        print(f"build_dataset: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
