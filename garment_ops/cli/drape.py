@@ -88,7 +88,7 @@ def run_drape(args: argparse.Namespace) -> int:
         f"strain p99 {100 * q.strain_p99:.1f} %, max {100 * q.strain_max:.1f} %; "
         f"self-intersections {q.self_intersections}; end speed {100 * q.mean_speed:.2f} cm/s",
         f"  anchor drop {100 * q.anchor_drop_m:.1f} cm; sleeve offset {100 * q.sleeve_offset_m:.1f} cm; "
-        f"seam gap before weld {100 * q.seam_gap_before_weld_m:.1f} cm",
+        f"seam gap before weld {1000 * q.seam_gap_m:.1f} mm",
         f"wrote {out}/{{drape.obj, body.obj, pattern.json, report.json, preview.png}}",
     ]
     emit("\n".join(lines), report, args.json)

@@ -26,7 +26,7 @@ from garment_ops.errors import MeshError
 
 from . import quality as _quality
 from .builder import build_model
-from .placement import place, sew
+from .placement import place, push_outside, sew, weld_all, weld_output
 from .result import DrapeResult, Quality, Tolerances
 from .stiffness import style3d_stiffness
 
@@ -55,6 +55,8 @@ class DrapeSettings:
     """Wall-clock budget of one attempt, seconds."""
     gap_m: float = 0.015
     """Distance of the placed cloth from the body, metres."""
+    placement_clearance_m: float = 0.006
+    """Placed vertices inside the collision body or closer than this are moved this far outside."""
     contact_ke: float = 1.0e3
     contact_kd: float = 1.0e-2
     contact_mu: float = 0.5
@@ -62,6 +64,16 @@ class DrapeSettings:
     """Soft-contact detection distance added to the particle radius."""
     particle_radius_m: float = 0.004
     self_collision: bool = True
+    sew_stiffness: float = 0.25
+    """Sewing springs: stiffness as a fraction of the explicit limit m / dt^2 of the lighter copy."""
+    sew_damping: float = 0.5
+    """Sewing springs: damping as a fraction of m / dt."""
+    sew_speed: float = 0.5
+    """Sewing springs: their rest length shrinks from the placed gap to zero at this speed, m/s."""
+    sew_close_m: float = 0.004
+    """Sewing ends (and the seams are welded) when every spring-sewn gap is below this..."""
+    sew_max_frames: int = 40
+    """... or after this many frames."""
 
     def gentler(self) -> "DrapeSettings":
         """The retry setting: half the time step, two more iterations, longer budget."""
@@ -199,74 +211,174 @@ class Draper:
         sewn = sew(sample)
         return verts, faces, cv, cf, sewn
 
-    def _attempt(self, sample, body, s: DrapeSettings, verts, faces, cv, cf, sewn) -> DrapeResult:
+    @staticmethod
+    def _springs(model, sewn, s: DrapeSettings, dt: float, x0: np.ndarray):
+        """Warp arrays (pairs, rest, ke, kd) of the sewing springs, or None."""
+        import warp as wp
+
+        if len(sewn.spring_pairs) == 0:
+            return None
+        pairs = sewn.weld[sewn.spring_pairs]
+        pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+        if len(pairs) == 0:
+            return None
+        mass = model.particle_mass.numpy().astype(np.float64)
+        m = np.minimum(mass[pairs[:, 0]], mass[pairs[:, 1]])
+        m = np.maximum(m, 1e-9)
+        ke = s.sew_stiffness * m / dt**2
+        kd = s.sew_damping * m / dt
+        rest = np.linalg.norm(x0[pairs[:, 0]] - x0[pairs[:, 1]], axis=1)
+        return (
+            wp.array(pairs.astype(np.int32), dtype=int, device="cpu"),
+            wp.array(rest.astype(np.float32), dtype=float, device="cpu"),
+            wp.array(ke.astype(np.float32), dtype=float, device="cpu"),
+            wp.array(kd.astype(np.float32), dtype=float, device="cpu"),
+        )
+
+    def _build(self, sewn, x0, cv, cf, material, s: DrapeSettings):
+        """Model, solver, collision pipeline and contacts of one phase."""
         import newton
         from newton.solvers import SolverStyle3D
+
+        model = build_model(
+            sewn, x0, cv, cf, style3d_stiffness(material),
+            particle_radius=s.particle_radius_m, contact_ke=s.contact_ke, contact_kd=s.contact_kd,
+            contact_mu=s.contact_mu,
+        )
+        with contextlib.redirect_stdout(io.StringIO()):  # "precompute() took ..."
+            solver = SolverStyle3D(model, config=SolverStyle3D.Config(iterations=s.iterations, linear_iterations=s.linear_iterations))
+        if not s.self_collision:
+            solver.collision.stiff_vf = solver.collision.stiff_ee = solver.collision.stiff_ef = 0.0
+        pipe = newton.CollisionPipeline(model, soft_contact_gap=s.contact_gap_m)
+        return model, solver, pipe, pipe.contacts()
+
+    def _attempt(self, sample, body, s: DrapeSettings, verts, faces, cv, cf, sewn) -> DrapeResult:
+        """One drape: place, (sew with springs, weld,) settle, measure."""
+        import warp as wp
+
+        from .kernels import seam_spring_kernel
 
         t0 = time.perf_counter()
         tfaces = np.asarray(sample.mesh.faces, np.int32)
         uv = np.asarray(sample.mesh.uv, np.float32)
-        x0, gap_before = place(sample, sewn, verts, gap=s.gap_m)
-        material = sample.material
-        try:
-            model = build_model(
-                sewn, x0, cv, cf, style3d_stiffness(material),
-                particle_radius=s.particle_radius_m, contact_ke=s.contact_ke, contact_kd=s.contact_kd,
-                contact_mu=s.contact_mu,
-            )
-            with contextlib.redirect_stdout(io.StringIO()):  # "precompute() took ..."
-                solver = SolverStyle3D(model, config=SolverStyle3D.Config(iterations=s.iterations, linear_iterations=s.linear_iterations))
-            if not s.self_collision:
-                solver.collision.stiff_vf = solver.collision.stiff_ee = solver.collision.stiff_ef = 0.0
-            pipe = newton.CollisionPipeline(model, soft_contact_gap=s.contact_gap_m)
-            contacts = pipe.contacts()
-        except (ValueError, RuntimeError, IndexError) as exc:
+        tol = self.tolerances
+        x0, layout_gap = place(sample, sewn, verts, gap=s.gap_m)
+        x0 = push_outside(x0, cv, cf, s.placement_clearance_m)
+        place_template = x0[sewn.weld]
+        dt = 1.0 / (s.fps * s.substeps)
+        seam_gaps: dict = {}
+
+        def fail_build(exc):
             return DrapeResult(sample.garment_type, "failed", "build_error", None, tfaces, uv, Quality(),
                                seconds=time.perf_counter() - t0, settings=dataclasses.asdict(s), message=str(exc))
-        s0, s1, control = model.state(), model.state(), model.control()
-        dt = 1.0 / (s.fps * s.substeps)
-        window = [s0.particle_q.numpy().astype(np.float64)]
-        settled = False
-        timed_out = False
-        exploded = False
+
+        try:
+            model, solver, pipe, contacts = self._build(sewn, x0, cv, cf, sample.material, s)
+        except (ValueError, RuntimeError, IndexError) as exc:
+            return fail_build(exc)
+        springs = self._springs(model, sewn, s, dt, x0)
         frames = 0
-        for frame in range(s.max_frames):
-            pipe.collide(s0, contacts)
-            for _ in range(s.substeps):
-                s0.clear_forces()
-                solver.step(s0, s1, control, contacts, dt)
-                s0, s1 = s1, s0
-            frames = frame + 1
-            q = s0.particle_q.numpy().astype(np.float64)
-            if not np.all(np.isfinite(q)) or np.ptp(q, axis=0).max() > self.tolerances.explode_extent_m:
-                exploded = True
-                break
+        exploded = timed_out = settled = False
+        seam_gap = 0.0
+        state = [model.state(), model.state()]
+        control = model.control()
+
+        def run(n_frames, stop):
+            """Step up to n_frames frames; stop(frame, q, qd) -> True ends early."""
+            nonlocal frames, exploded, timed_out
+            s0, s1 = state
+            for _ in range(n_frames):
+                pipe.collide(s0, contacts)
+                if springs is not None:
+                    rest = np.maximum(0.0, springs_gap0 - s.sew_speed * frames / s.fps)
+                    springs[1].assign(rest.astype(np.float32))
+                for _ in range(s.substeps):
+                    s0.clear_forces()
+                    if springs is not None:
+                        wp.launch(seam_spring_kernel, dim=springs[0].shape[0],
+                                  inputs=[s0.particle_q, s0.particle_qd, *springs], outputs=[s0.particle_f], device="cpu")
+                    solver.step(s0, s1, control, contacts, dt)
+                    s0, s1 = s1, s0
+                frames += 1
+                q = s0.particle_q.numpy().astype(np.float64)
+                if not np.all(np.isfinite(q)) or np.ptp(q, axis=0).max() > tol.explode_extent_m:
+                    exploded = True
+                    break
+                if time.perf_counter() - t0 > s.budget_s:
+                    timed_out = True
+                    break
+                if stop(q, s0):
+                    break
+            state[0], state[1] = s0, s1
+
+        # phase 1: seams that do not meet in the layout close on sewing springs
+        if springs is not None:
+            springs_gap0 = springs[1].numpy().astype(np.float64)
+            pairs = springs[0].numpy()
+
+            def closed(q, _s):
+                return float(np.linalg.norm(q[pairs[:, 0]] - q[pairs[:, 1]], axis=1).max()) < s.sew_close_m
+
+            run(s.sew_max_frames, closed)
+            q = state[0].particle_q.numpy().astype(np.float64)
+            gaps = np.linalg.norm(q[pairs[:, 0]] - q[pairs[:, 1]], axis=1)
+            seam_gap = float(gaps.max()) if np.all(np.isfinite(gaps)) else float("inf")
+            names = np.array(sewn.spring_stitch)
+            keep = sewn.weld[sewn.spring_pairs[:, 0]] != sewn.weld[sewn.spring_pairs[:, 1]]
+            names = names[keep]
+            seam_gaps = {str(n): float(gaps[names == n].max()) for n in dict.fromkeys(names.tolist())}
+            if not exploded and not timed_out:
+                # weld them and go on from where the cloth is
+                welded = weld_all(sewn)
+                xw = np.zeros((welded.n_sim, 3))
+                np.add.at(xw, welded.weld, q[sewn.weld])
+                xw /= np.bincount(welded.weld, minlength=welded.n_sim)[:, None]
+                try:
+                    model, solver, pipe, contacts = self._build(welded, xw, cv, cf, sample.material, s)
+                except (ValueError, RuntimeError, IndexError) as exc:
+                    return fail_build(exc)
+                sewn = welded
+                springs = None
+                state = [model.state(), model.state()]
+                control = model.control()
+
+        # phase 2: settle until static (low speed and the shape stopped changing)
+        window: list = [state[0].particle_q.numpy().astype(np.float64)]
+        start = frames
+
+        def static(q, st):
+            nonlocal settled
             window.append(q)
             if len(window) > s.settle_window + 1:
                 window.pop(0)
-            if frames >= s.min_frames and len(window) == s.settle_window + 1:
-                qd = s0.particle_qd.numpy()
+            if frames - start >= s.min_frames and len(window) == s.settle_window + 1:
                 motion = float(np.linalg.norm(window[-1] - window[0], axis=1).max())
-                if np.linalg.norm(qd, axis=1).mean() < s.settle_mean_speed and motion < s.settle_motion_m:
+                if np.linalg.norm(st.particle_qd.numpy(), axis=1).mean() < s.settle_mean_speed and motion < s.settle_motion_m:
                     settled = True
-                    break
-            if time.perf_counter() - t0 > s.budget_s:
-                timed_out = True
-                break
-        q = s0.particle_q.numpy().astype(np.float64)
-        qd = s0.particle_qd.numpy().astype(np.float64)
+                    return True
+            return False
+
+        if not exploded and not timed_out:
+            run(s.max_frames, static)
+        q = state[0].particle_q.numpy().astype(np.float64)
+        qd = state[0].particle_qd.numpy().astype(np.float64)
         motion = float(np.linalg.norm(window[-1] - window[0], axis=1).max()) if len(window) > 1 else float("inf")
-        tol = self.tolerances
-        qual = _quality.measure(sample, sewn, x0, q, qd, motion, verts, faces, gap_before, tol) if not exploded else Quality(finite=bool(np.all(np.isfinite(q))), seam_gap_before_weld_m=gap_before)
+        # placement positions in the final topology (for the anchor / sleeve figures)
+        xp = np.zeros((sewn.n_sim, 3))
+        np.add.at(xp, sewn.weld, place_template)
+        xp /= np.bincount(sewn.weld, minlength=sewn.n_sim)[:, None]
         if exploded:
-            qual.finite = qual.finite and True
+            qual = Quality(finite=bool(np.all(np.isfinite(q))), layout_seam_gap_m=layout_gap)
             qual.extent_m = float(np.nanmax(np.ptp(q, axis=0))) if np.any(np.isfinite(q)) else float("inf")
             reason = "exploded"
         else:
+            qual = _quality.measure(sample, sewn, xp, q, qd, motion, verts, faces, layout_gap, tol)
+            qual.seam_gap_m = max(qual.seam_gap_m, seam_gap)
+            qual.seam_gaps_m = seam_gaps or qual.seam_gaps_m
             reason = _quality.classify(qual, tol, settled)
             if reason == "not_static" and timed_out:
                 reason = "timeout"
-        out = q[sewn.weld].astype(np.float32) if np.all(np.isfinite(q)) else q[sewn.weld].astype(np.float32)
+        out = weld_output(sewn, q)[0].astype(np.float32)
         return DrapeResult(
             garment_type=sample.garment_type,
             status="ok" if reason is None else "failed",
@@ -279,6 +391,7 @@ class Draper:
             sim_time_s=frames / s.fps,
             seconds=time.perf_counter() - t0,
             settings=dataclasses.asdict(s),
+            raw_verts=q[sewn.weld].astype(np.float32),
         )
 
 

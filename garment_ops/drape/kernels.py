@@ -78,3 +78,53 @@ def edge_triangle_intersections_kernel(
         if _segment_hits_triangle(p, q, points[a], points[b], points[c]):
             n += 1
     hits[tid] = n
+
+
+@wp.kernel
+def seam_spring_kernel(
+    q: wp.array[wp.vec3],
+    qd: wp.array[wp.vec3],
+    pairs: wp.array2d[int],
+    rest: wp.array[float],
+    ke: wp.array[float],
+    kd: wp.array[float],
+    # outputs
+    f: wp.array[wp.vec3],
+):
+    """Sewing springs between seam copies (explicit forces). The rest length
+    shrinks to zero during the simulation, so a far seam closes at a bounded
+    speed and a closed one holds with the full stiffness."""
+    tid = wp.tid()
+    i = pairs[tid, 0]
+    j = pairs[tid, 1]
+    d = q[j] - q[i]
+    dist = wp.length(d)
+    force = kd[tid] * (qd[j] - qd[i])
+    if dist > rest[tid] and dist > 1.0e-9:
+        force = force + ke[tid] * (dist - rest[tid]) * (d / dist)
+    wp.atomic_add(f, i, force)
+    wp.atomic_sub(f, j, force)
+
+
+@wp.kernel
+def push_outside_kernel(
+    mesh: wp.uint64,
+    points: wp.array[wp.vec3],
+    clearance: float,
+    max_dist: float,
+    # outputs
+    out: wp.array[wp.vec3],
+):
+    """Move points that are inside a closed mesh, or closer than ``clearance``
+    to it, to ``clearance`` outside along the closest-point direction."""
+    tid = wp.tid()
+    p = points[tid]
+    out[tid] = p
+    q = wp.mesh_query_point_sign_normal(mesh, p, max_dist)
+    if q.result:
+        c = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
+        d = p - c
+        dist = wp.length(d)
+        if q.sign < 0.0 or dist < clearance:
+            n = wp.mesh_eval_face_normal(mesh, q.face)
+            out[tid] = c + n * clearance

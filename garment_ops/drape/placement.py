@@ -49,6 +49,11 @@ class SewnMesh:
     ``template_faces``: (m, 3) int32, faces in template indices (index ``rest_m``).
     ``side``: (nw,) int8, -1 front only, +1 back only, 0 on a front-to-back seam.
     ``seam_pairs``: (p, 2) int, every stitched template pair (a, b).
+    ``spring_pairs``: (s, 2) int, the template pairs of seams that do not meet in
+    the frontal layout (a sleeve cap laid along the arm, its armhole on the
+    bodice): they are not welded at build time but sewn during the simulation
+    by zero-length springs, and welded in the output.
+    ``out_weld``: (n,) int, template vertex -> output group (every stitch welded).
     """
 
     weld: np.ndarray
@@ -59,6 +64,10 @@ class SewnMesh:
     template_faces: np.ndarray
     side: np.ndarray
     seam_pairs: np.ndarray
+    spring_pairs: np.ndarray
+    out_weld: np.ndarray
+    spring_stitch: tuple = ()
+    """Name of the stitch of each row of ``spring_pairs``."""
 
     @property
     def n_sim(self) -> int:
@@ -74,6 +83,20 @@ def _find(parent: np.ndarray, i: int) -> int:
     return root
 
 
+def _groups(n: int, pairs: np.ndarray) -> np.ndarray:
+    parent = np.arange(n)
+    for a, b in pairs:
+        ra, rb = _find(parent, int(a)), _find(parent, int(b))
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    return np.array([_find(parent, i) for i in range(n)])
+
+
+SPRING_SEAM_GAP_M = 0.03
+"""A plain seam whose copies are further apart than this in the frontal layout
+is sewn by springs during the simulation instead of welded at build time."""
+
+
 def sew(sample) -> SewnMesh:
     """Weld the stitched vertex pairs of a pattern sample (see module docstring)."""
     mesh = sample.mesh
@@ -82,20 +105,27 @@ def sew(sample) -> SewnMesh:
     n = rest.shape[0]
     if faces.ndim != 2 or faces.shape[1] != 3 or faces.min() < 0 or faces.max() >= n:
         raise GarmentError("pattern mesh faces do not index its vertices")
-    pairs = []
+    layout = np.asarray(sample.placement_cm(), dtype=np.float64)[:, [0, 2]] / 100.0
+    pairs, springs, spring_names = [], [], []
     for st in sample.stitches:
         a = np.asarray(st.a, dtype=np.int64).reshape(-1)
         b = np.asarray(st.b, dtype=np.int64).reshape(-1)
         if a.shape != b.shape:
             raise GarmentError(f"stitch {st.name}: {a.size} vertices on side a, {b.size} on side b")
-        pairs.append(np.stack([a, b], axis=1))
-    pairs = np.concatenate(pairs, axis=0) if pairs else np.zeros((0, 2), np.int64)
-    parent = np.arange(n)
-    for a, b in pairs:
-        ra, rb = _find(parent, int(a)), _find(parent, int(b))
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    roots = np.array([_find(parent, i) for i in range(n)])
+        if a.size and (a.min() < 0 or b.min() < 0 or max(a.max(), b.max()) >= n):
+            raise GarmentError(f"stitch {st.name} indexes vertices that do not exist")
+        ab = np.stack([a, b], axis=1)
+        plain = float(getattr(st, "gather", 1.0)) <= 1.0 + 1e-6
+        far = a.size and np.linalg.norm(layout[a] - layout[b], axis=1).max() > SPRING_SEAM_GAP_M
+        if plain and far:
+            springs.append(ab)
+            spring_names += [st.name] * len(ab)
+        else:
+            pairs.append(ab)
+    empty = np.zeros((0, 2), np.int64)
+    pairs = np.concatenate(pairs, axis=0) if pairs else empty
+    springs = np.concatenate(springs, axis=0) if springs else empty
+    roots = _groups(n, pairs)
     uniq, weld = np.unique(roots, return_inverse=True)
     rep = uniq  # the smallest template index of each group is its root
     side_of_panel = np.array([-1 if p.side == "front" else 1 for p in sample.panels], dtype=np.int64)
@@ -114,6 +144,9 @@ def sew(sample) -> SewnMesh:
         template_faces=faces.astype(np.int32),
         side=side,
         seam_pairs=pairs,
+        spring_pairs=springs,
+        spring_stitch=tuple(spring_names),
+        out_weld=np.unique(_groups(n, np.concatenate([pairs, springs])), return_inverse=True)[1],
     )
 
 
@@ -270,6 +303,8 @@ def place(
     ``layer`` metres further out so that the two layers do not start inside
     each other."""
     xz, seam_gap = frontal_layout(sample, sewn)
+    if sample.measurements is not None:
+        xz = _clear_arms(sample, sewn, xz, gap)
     dm = depth_map(body_verts)
     fy, by = dm.lookup(xz[:, 0], xz[:, 1])
     yc = 0.5 * (fy + by)
@@ -288,4 +323,200 @@ def place(
     extra = np.where(sleeve & ~seam_v, layer, 0.0)
     y = yc + s * (h * prof + extra)
     x = np.stack([xz[:, 0], y, xz[:, 1]], axis=1)
+    if sample.measurements is not None and sleeve.any():
+        x = _wrap_sleeves(sample, sewn, x, xz, sleeve_t, layer)
     return x, seam_gap
+
+
+def _clear_arms(sample, sewn: SewnMesh, xz: np.ndarray, gap: float) -> np.ndarray:
+    """Move bodice vertices off the arms in the frontal layout.
+
+    A loose bodice (a dropped shoulder) reaches over the A-pose arm in the
+    layout; its armpit would start on or in the arm, on the wrong side of the
+    sleeve it is sewn to. Non-sleeve vertices beyond the shoulder joint are
+    pushed away from the arm bone (in x, z) by the monotone radial map
+    ``r -> r + R exp(-r / R)``, ``R`` the arm radius plus ``gap``: points on the
+    bone move out to ``R``, far points do not move, the order of points along
+    any ray is kept (no triangle flips except across the bone line itself).
+    """
+    m = sample.measurements
+    roles = [str(getattr(p, "role", "")) for p in sample.panels]
+    vp = np.asarray(sample.mesh.vertex_panel, dtype=np.int64)
+    sleeve_t = np.array([r.startswith("sleeve") for r in roles], dtype=bool)[vp]
+    sleeve = np.zeros(sewn.n_sim, bool)
+    sleeve[sewn.weld[sleeve_t]] = True
+    R = float(m.upper_arm_cm) / (2.0 * np.pi) / 100.0 + gap
+    bone_l = np.array([m.shoulder_joint_cm, m.elbow_joint_cm, m.wrist_joint_cm], dtype=np.float64)[:, [0, 2]] / 100.0
+    out = xz.copy()
+    for sgn in (1.0, -1.0):
+        bone = bone_l * np.array([sgn * np.sign(bone_l[0, 0] or 1.0), 1.0])
+        idx = np.flatnonzero(~sleeve & (sgn * xz[:, 0] > abs(bone[0, 0])))
+        if idx.size == 0:
+            continue
+        p = xz[idx]
+        best = np.full(len(idx), np.inf)
+        foot = np.zeros_like(p)
+        for a, b in zip(bone[:-1], bone[1:]):
+            ab = b - a
+            t = np.clip(((p - a) @ ab) / float(ab @ ab), 0.0, 1.0)
+            f = a + t[:, None] * ab
+            d = np.linalg.norm(p - f, axis=1)
+            upd = d < best
+            best[upd] = d[upd]
+            foot[upd] = f[upd]
+        r = best
+        direction = (p - foot) / np.maximum(r, 1e-9)[:, None]
+        # points on the bone itself: push down (towards the armpit side)
+        on = r < 1e-6
+        direction[on] = np.array([0.0, -1.0])
+        new_r = r + R * np.exp(-r / R)
+        out[idx] = foot + direction * new_r[:, None]
+    return out
+
+
+def _wrap_sleeves(sample, sewn: SewnMesh, x: np.ndarray, xz: np.ndarray, sleeve_t: np.ndarray, layer: float) -> np.ndarray:
+    """Sleeve panels as tubes around the arm bone (shoulder -> elbow -> wrist).
+
+    A sleeve half's layout runs along the arm in the frontal view, between its
+    top and underarm seams. Each sleeve vertex gets the arm parameter ``t`` of
+    its closest point on the bone (in the frontal view, clamped to the bone) and
+    its signed offset ``o`` across the bone; between the underarm offset
+    ``o_under(t)`` and the top offset ``o_top(t)`` (read off the seam vertices)
+    the front half goes round the front of a circle of circumference
+    ``2 (o_top - o_under)`` about the bone, the back half round the back.
+    """
+    m = sample.measurements
+    bone_l = np.array([m.shoulder_joint_cm, m.elbow_joint_cm, m.wrist_joint_cm], dtype=np.float64) / 100.0
+    out = x.copy()
+    vp = np.asarray(sample.mesh.vertex_panel, dtype=np.int64)
+    for sgn in (1.0, -1.0):
+        bone = bone_l * np.array([sgn * np.sign(bone_l[0, 0] or 1.0), 1.0, 1.0])
+        sel_t = sleeve_t & (sgn * np.asarray(sample.placement_cm())[:, 0] > 0)
+        sel = np.zeros(sewn.n_sim, bool)
+        sel[sewn.weld[sel_t]] = True
+        idx = np.flatnonzero(sel)
+        if idx.size == 0:
+            continue
+        b2 = bone[:, [0, 2]]
+        seg = np.diff(b2, axis=0)
+        seglen = np.linalg.norm(seg, axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seglen)])
+        def project(pts):
+            best = np.full(len(pts), np.inf)
+            t_arc = np.zeros(len(pts))
+            off = np.zeros(len(pts))
+            for k in range(len(seg)):
+                u = seg[k] / seglen[k]
+                nrm = np.array([-u[1], u[0]])
+                if nrm[1] < 0:  # the normal points up (towards the top seam)
+                    nrm = -nrm
+                rel = pts - b2[k]
+                tt = np.clip(rel @ u, 0.0, seglen[k])
+                dist = np.linalg.norm(rel - tt[:, None] * u[None, :], axis=1)
+                upd = dist < best
+                best[upd] = dist[upd]
+                t_arc[upd] = cum[k] + tt[upd]
+                off[upd] = (rel @ nrm)[upd]
+            return t_arc, off
+
+        t_arc, off = project(xz[idx])
+        # slide the sleeve along the arm so that its cap lies where the armhole
+        # it is sewn to lies (the layout may put the cap over the bodice)
+        sp = sewn.weld[sewn.spring_pairs] if len(sewn.spring_pairs) else np.zeros((0, 2), np.int64)
+        mine = sel[sp[:, 0]] ^ sel[sp[:, 1]] if len(sp) else np.zeros(0, bool)
+        if np.any(mine):
+            inner = np.where(sel[sp[mine, 0]], sp[mine, 0], sp[mine, 1])
+            outer = np.where(sel[sp[mine, 0]], sp[mine, 1], sp[mine, 0])
+            t_in, _ = project(xz[inner])
+            t_out, _ = project(xz[outer])
+            shift = float(np.median(t_out - t_in))
+            t_arc = np.clip(t_arc + max(shift, 0.0), 0.0, cum[-1])
+        # seam offsets along the arm: top seam (largest offsets), underarm (smallest)
+        on_seam = sewn.side[idx] == 0
+        if on_seam.sum() < 4:
+            continue
+        ts, os_ = t_arc[on_seam], off[on_seam]
+        top = os_ >= np.median(os_)
+        order_t = np.argsort(ts[top])
+        order_u = np.argsort(ts[~top])
+        o_top = np.interp(t_arc, ts[top][order_t], os_[top][order_t])
+        o_under = np.interp(t_arc, ts[~top][order_u], os_[~top][order_u])
+        width = np.maximum(o_top - o_under, 1e-3)
+        radius = width / np.pi + layer
+        phi = np.pi * np.clip((off - o_under) / width, 0.0, 1.0) - 0.5 * np.pi  # -pi/2 under .. +pi/2 top
+        # bone point and in-plane normal in 3D
+        k = np.clip(np.searchsorted(cum, t_arc, side="right") - 1, 0, len(seg) - 1)
+        frac = np.clip((t_arc - cum[k]) / seglen[k], 0.0, 1.0)
+        centre = bone[k] + frac[:, None] * (bone[k + 1] - bone[k])
+        u3 = np.zeros((len(idx), 3))
+        u3[:, 0], u3[:, 2] = seg[k, 0] / seglen[k], seg[k, 1] / seglen[k]
+        n3 = np.stack([-u3[:, 2], np.zeros(len(idx)), u3[:, 0]], axis=1)
+        n3 *= np.where(n3[:, 2:3] < 0, -1.0, 1.0)
+        side = sewn.side[idx].astype(np.float64)
+        # seam vertices (side 0) sit on the circle's top / bottom
+        yv = np.where(side == 0, 0.0, side) * np.cos(phi) * radius
+        out[idx] = centre + (np.sin(phi) * radius)[:, None] * n3 + yv[:, None] * np.array([0.0, 1.0, 0.0])
+    return out
+
+
+def push_outside(points: np.ndarray, verts: np.ndarray, faces: np.ndarray, clearance: float) -> np.ndarray:
+    """Points (n, 3) moved ``clearance`` metres outside a closed mesh where they
+    start inside it or closer than that (a safety net of the placement)."""
+    import warp as wp
+
+    from .kernels import push_outside_kernel
+
+    mesh = wp.Mesh(
+        points=wp.array(np.asarray(verts, np.float32), dtype=wp.vec3, device="cpu"),
+        indices=wp.array(np.asarray(faces, np.int32).reshape(-1), dtype=wp.int32, device="cpu"),
+        support_winding_number=True,
+    )
+    pts = wp.array(np.asarray(points, np.float32), dtype=wp.vec3, device="cpu")
+    out = wp.zeros(len(points), dtype=wp.vec3, device="cpu")
+    wp.launch(push_outside_kernel, dim=len(points), inputs=[mesh.id, pts, float(clearance), 1.0], outputs=[out], device="cpu")
+    return out.numpy().astype(np.float64)
+
+
+def weld_output(sewn: SewnMesh, q: np.ndarray) -> tuple[np.ndarray, float]:
+    """Template-topology positions (n, 3) from simulation positions (nw, 3),
+    every seam welded (spring-sewn copies go to their mean), and the largest
+    distance between two spring-sewn copies before this weld (metres)."""
+    out = q[sewn.weld]
+    gap = 0.0
+    if len(sewn.spring_pairs):
+        sp = sewn.spring_pairs
+        gap = float(np.linalg.norm(out[sp[:, 0]] - out[sp[:, 1]], axis=1).max())
+        ng = int(sewn.out_weld.max()) + 1
+        acc = np.zeros((ng, 3))
+        np.add.at(acc, sewn.out_weld, out)
+        acc /= np.bincount(sewn.out_weld, minlength=ng)[:, None]
+        out = acc[sewn.out_weld]
+    return out, gap
+
+
+def weld_all(sewn: SewnMesh) -> SewnMesh:
+    """The same garment with every seam welded (spring-sewn ones too)."""
+    weld = sewn.out_weld
+    ng = int(weld.max()) + 1
+    rep = np.full(ng, -1, np.int64)
+    for i in range(len(weld) - 1, -1, -1):
+        rep[weld[i]] = i
+    tside = sewn.side[sewn.weld].astype(np.int64)
+    lo = np.full(ng, 2, np.int64)
+    hi = np.full(ng, -2, np.int64)
+    np.minimum.at(lo, weld, tside)
+    np.maximum.at(hi, weld, tside)
+    side = np.where(lo == hi, lo, 0).astype(np.int8)
+    return SewnMesh(
+        weld=weld,
+        rep=rep,
+        faces=weld[sewn.template_faces].astype(np.int32),
+        rest_m=sewn.rest_m,
+        pattern_rest_m=sewn.pattern_rest_m,
+        template_faces=sewn.template_faces,
+        side=side,
+        seam_pairs=np.concatenate([sewn.seam_pairs, sewn.spring_pairs]),
+        spring_pairs=np.zeros((0, 2), np.int64),
+        out_weld=weld,
+        spring_stitch=(),
+    )

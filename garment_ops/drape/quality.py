@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .placement import SewnMesh
+from .placement import SewnMesh, weld_output
 from .result import Quality, Tolerances
 
 
@@ -55,12 +55,12 @@ def self_intersections(points: np.ndarray, faces: np.ndarray) -> int:
     return int(hits.numpy().sum())
 
 
-def edge_strain(sewn: SewnMesh, q: np.ndarray) -> np.ndarray:
-    """Strain len / rest - 1 of every template edge against the pattern's own
-    rest lengths (so gathers read as compression, never as tension)."""
+def edge_strain(sewn: SewnMesh, qq: np.ndarray) -> np.ndarray:
+    """Strain len / rest - 1 of every template edge of the welded output ``qq``
+    (n, 3) against the pattern's own rest lengths (so gathers read as
+    compression, never as tension)."""
     e = mesh_edges(sewn.template_faces)
     rest = np.linalg.norm(sewn.pattern_rest_m[e[:, 0]] - sewn.pattern_rest_m[e[:, 1]], axis=1)
-    qq = q[sewn.weld]
     cur = np.linalg.norm(qq[e[:, 0]] - qq[e[:, 1]], axis=1)
     return cur / np.maximum(rest, 1e-9) - 1.0
 
@@ -139,7 +139,7 @@ def measure(
     tol: Tolerances,
 ) -> Quality:
     """All figures of the final state ``q`` (nw, 3) with velocities ``qd``."""
-    qual = Quality(seam_gap_before_weld_m=float(seam_gap_before))
+    qual = Quality(layout_seam_gap_m=float(seam_gap_before))
     finite = bool(np.all(np.isfinite(q)))
     qual.finite = finite
     if not finite:
@@ -149,10 +149,13 @@ def measure(
     inside = -sd
     qual.inside_fraction = float(np.mean(inside > tol.inside_depth_m))
     qual.max_penetration_m = float(max(0.0, inside.max()))
-    out = q[sewn.weld]
-    pairs = sewn.seam_pairs
-    qual.seam_gap_m = float(np.linalg.norm(out[pairs[:, 0]] - out[pairs[:, 1]], axis=1).max()) if len(pairs) else 0.0
-    s = edge_strain(sewn, q)
+    out, qual.seam_gap_m = weld_output(sewn, q)
+    if len(sewn.spring_pairs):
+        raw = q[sewn.weld]
+        g = np.linalg.norm(raw[sewn.spring_pairs[:, 0]] - raw[sewn.spring_pairs[:, 1]], axis=1)
+        names = np.array(sewn.spring_stitch)
+        qual.seam_gaps_m = {str(n): float(g[names == n].max()) for n in dict.fromkeys(sewn.spring_stitch)}
+    s = edge_strain(sewn, out)
     tens = np.maximum(s, 0.0)
     qual.strain_p99 = float(np.percentile(tens, 99))
     qual.strain_max = float(tens.max())

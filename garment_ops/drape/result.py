@@ -31,8 +31,8 @@ class Tolerances:
     """Largest share of penetrating vertices for an ok drape."""
     max_penetration_m: float = 0.03
     """Largest penetration depth for an ok drape."""
-    max_seam_gap_m: float = 0.005
-    """Largest distance between two sewn copies at the end."""
+    max_seam_gap_m: float = 0.006
+    """Largest distance between two spring-sewn copies at the end, before the output weld."""
     max_strain_p99: float = 0.15
     """p99 of tensile edge strain."""
     max_strain: float = 0.40
@@ -60,10 +60,14 @@ class Quality:
     inside_fraction: float = 0.0
     """Share of vertices more than ``inside_depth_m`` inside the full-resolution body."""
     max_penetration_m: float = 0.0
-    seam_gap_before_weld_m: float = 0.0
-    """Largest distance between two sewn copies in the frontal layout, before welding."""
+    layout_seam_gap_m: float = 0.0
+    """Largest distance between two copies welded at build time, in the frontal layout."""
     seam_gap_m: float = 0.0
-    """Largest distance between two sewn copies in the output (0: welded)."""
+    """Largest seam gap before the output weld: the distance between two
+    spring-sewn copies at the end of the simulation (0 when every seam was
+    welded at build time). The output itself is always welded."""
+    seam_gaps_m: dict = field(default_factory=dict)
+    """Per spring-sewn stitch: its largest gap before the output weld."""
     strain_p99: float = 0.0
     """p99 of tensile edge strain (len / rest - 1, >= 0)."""
     strain_max: float = 0.0
@@ -117,6 +121,9 @@ class DrapeResult:
     message: str = ""
     history: list = field(default_factory=list)
     """One entry per attempt: settings, status, reason, frames, seconds."""
+    raw_verts: np.ndarray | None = field(default=None, repr=False)
+    """(n, 3) float32 template-topology positions before the output weld
+    (spring-sewn copies where the simulation left them)."""
 
     @property
     def ok(self) -> bool:
