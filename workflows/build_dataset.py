@@ -322,7 +322,8 @@ def _init_ray(address: str | None, workers: int | None):
     if addr:
         ray.init(address=addr, log_to_driver=True)
     else:
-        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=True)
+        # "local": never attach to another cluster that happens to run on this machine
+        ray.init(address="local", num_cpus=workers, include_dashboard=False, log_to_driver=True)
     return True
 
 
@@ -354,8 +355,9 @@ def run_build(config: BuildConfig, *, address: str | None = None, tty: bool | No
     previous = dict(root.attrs).get("mlflow")
     tracker.start(config, url, version, previous)
     if tracker.run_id:
-        root.attrs.update({"mlflow": {"run_id": tracker.run_id, "mlflow_uri": tracker.uri,
-                                      "config": _flatten(config.to_dict()), "step": tracker.step}})
+        S.update_root_attrs(url, {"mlflow": {"run_id": tracker.run_id, "mlflow_uri": tracker.uri,
+                                            "config": _flatten(config.to_dict()), "step": tracker.step}},
+                            config.storage_options)
 
     task = ray.remote(simulate_sample).options(
         num_cpus=1, max_retries=config.max_task_retries, retry_exceptions=[OSError], name="simulate_sample")
@@ -459,7 +461,8 @@ def run_build(config: BuildConfig, *, address: str | None = None, tty: bool | No
                       "store_pending": report.summary["totals"]["pending"]})
         if tracker.run_id:
             tracker.metrics(final)
-            root.attrs.update({"mlflow": {**dict(root.attrs).get("mlflow", {}), "step": tracker.step}})
+            prev = dict(S.open_root(url, "r", config.storage_options).attrs).get("mlflow", {})
+            S.update_root_attrs(url, {"mlflow": {**prev, "step": tracker.step}}, config.storage_options)
             tracker.finish(url, config.storage_options, report.to_dict(),
                            "FINISHED" if report.status == "finished" else "KILLED")
         if started:

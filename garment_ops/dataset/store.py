@@ -245,6 +245,12 @@ def prepare(config, url: str, code_version: str, storage_options: dict | None = 
     return before
 
 
+def update_root_attrs(url: str, values: dict, storage_options: dict | None = None) -> None:
+    """Merge ``values`` into the root attributes through a fresh handle (driver only:
+    a group handle writes all its cached attributes, so a stale one would undo others)."""
+    open_root(url, "r+", storage_options).attrs.update(_jsonable(values))
+
+
 def add_build_record(url: str, record: dict, storage_options: dict | None = None) -> None:
     """Append one build invocation's summary to the root attributes (driver only)."""
     root = open_root(url, "r+", storage_options)
