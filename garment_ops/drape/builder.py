@@ -13,6 +13,51 @@ from .placement import SewnMesh
 from .stiffness import Style3DStiffness
 
 
+def simulation_faces(sewn: SewnMesh, x0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(simulation faces, matching template faces) without the triangles that
+    welding collapsed (two corners in one weld group) or duplicated, that are
+    degenerate at the initial positions ``x0`` (Newton would drop them and lose
+    count of edges), and without triangles that would make an edge shared by
+    more than two."""
+    f = sewn.faces.astype(np.int64)
+    ok = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
+    if x0 is not None:
+        area2 = np.linalg.norm(np.cross(x0[f[:, 1]] - x0[f[:, 0]], x0[f[:, 2]] - x0[f[:, 0]]), axis=1)
+        ok &= area2 > 1e-12
+    key = np.sort(f, axis=1)
+    _, first = np.unique(key, axis=0, return_index=True)
+    uniq = np.zeros(len(f), bool)
+    uniq[first] = True
+    ok &= uniq
+    # keep at most two triangles per edge (first come, first kept)
+    count: dict = {}
+    for i in np.flatnonzero(ok):
+        a, b, c = key[i]
+        edges = ((a, b), (b, c), (a, c))
+        if any(count.get(e, 0) >= 2 for e in edges):
+            ok[i] = False
+            continue
+        for e in edges:
+            count[e] = count.get(e, 0) + 1
+    return f[ok].astype(np.int32), sewn.template_faces[ok].astype(np.int32)
+
+
+def separate_coincident(sewn: SewnMesh, x0: np.ndarray, eps: float = 3e-4) -> np.ndarray:
+    """Nudge the corners of triangles that are degenerate at ``x0`` (coincident
+    or collinear corners, e.g. from clamping in the placement) by a fixed,
+    deterministic sub-millimetre offset, so that Newton keeps every triangle."""
+    f = sewn.faces.astype(np.int64)
+    x = x0.copy()
+    for _ in range(3):
+        area2 = np.linalg.norm(np.cross(x[f[:, 1]] - x[f[:, 0]], x[f[:, 2]] - x[f[:, 0]]), axis=1)
+        bad = np.unique(f[area2 <= 1e-10].reshape(-1))
+        if bad.size == 0:
+            break
+        i = bad.astype(np.float64)
+        x[bad] += eps * np.stack([np.sin(1.3 * i), np.cos(0.7 * i), np.sin(2.1 * i + 0.5)], axis=1)
+    return x
+
+
 def build_model(
     sewn: SewnMesh,
     x0: np.ndarray,
@@ -36,6 +81,8 @@ def build_model(
     import warp as wp
     from newton.solvers import SolverStyle3D, style3d
 
+    x0 = separate_coincident(sewn, np.asarray(x0, dtype=np.float64))
+    faces, tfaces = simulation_faces(sewn, x0)
     builder = newton.ModelBuilder(up_axis=newton.Axis.Z, gravity=(0.0, 0.0, gravity))
     SolverStyle3D.register_custom_attributes(builder)
     style3d.add_cloth_mesh(
@@ -44,9 +91,9 @@ def build_model(
         rot=wp.quat_identity(),
         vel=wp.vec3(0.0, 0.0, 0.0),
         vertices=np.asarray(x0, dtype=np.float64),
-        indices=sewn.faces.reshape(-1).tolist(),
+        indices=faces.reshape(-1).tolist(),
         panel_verts=sewn.rest_m,
-        panel_indices=sewn.template_faces.reshape(-1).tolist(),
+        panel_indices=tfaces.reshape(-1).tolist(),
         density=stiffness.density,
         tri_aniso_ke=wp.vec3(*stiffness.tri_aniso_ke),
         edge_aniso_ke=wp.vec3(*stiffness.edge_aniso_ke),

@@ -37,9 +37,15 @@ class DrapeSettings:
 
     fps: float = 60.0
     """Frames per simulated second (collision detection and settle checks run per frame)."""
-    substeps: int = 10
-    """Solver steps per frame: dt = 1 / (fps * substeps)."""
-    iterations: int = 2
+    substeps: int = 5
+    """Solver steps per frame: dt = 1 / (fps * substeps) (300 Hz by default).
+
+    Measured on a default-resolution skirt: the end shapes at 300 Hz / 3
+    iterations and 600 Hz / 2 iterations differ by 7 mm on average (17 mm p95),
+    300 Hz and 1200 Hz by 22 mm (53 mm p95): Style3D's fixed matrix damps
+    out-of-plane motion at large steps (NOTES.md), so coarser steps settle a
+    little early with less sag. The retry halves the step."""
+    iterations: int = 3
     """Style3D non-linear iterations per step."""
     linear_iterations: int = 10
     """PCG iterations per non-linear iteration."""
@@ -63,7 +69,10 @@ class DrapeSettings:
     contact_gap_m: float = 0.012
     """Soft-contact detection distance added to the particle radius."""
     particle_radius_m: float = 0.004
-    self_collision: bool = True
+    self_collision: bool | None = None
+    """Cloth self-collision: None = on for garments with sleeves (shirt, kimono:
+    sleeve caps over the bodice start tangled without it), off for skirts (a
+    third of the cost; the drape's self-intersections are still measured)."""
     sew_stiffness: float = 0.25
     """Sewing springs: stiffness as a fraction of the explicit limit m / dt^2 of the lighter copy."""
     sew_damping: float = 0.5
@@ -80,7 +89,8 @@ class DrapeSettings:
         return replace(
             self,
             substeps=self.substeps * 2,
-            iterations=self.iterations + 2,
+            iterations=self.iterations + 1,
+            self_collision=True,
             budget_s=self.budget_s * 1.5,
             max_frames=int(self.max_frames * 1.5),
         )
@@ -235,7 +245,7 @@ class Draper:
             wp.array(kd.astype(np.float32), dtype=float, device="cpu"),
         )
 
-    def _build(self, sewn, x0, cv, cf, material, s: DrapeSettings):
+    def _build(self, sewn, x0, cv, cf, material, s: DrapeSettings, garment_type: str = "skirt"):
         """Model, solver, collision pipeline and contacts of one phase."""
         import newton
         from newton.solvers import SolverStyle3D
@@ -247,7 +257,8 @@ class Draper:
         )
         with contextlib.redirect_stdout(io.StringIO()):  # "precompute() took ..."
             solver = SolverStyle3D(model, config=SolverStyle3D.Config(iterations=s.iterations, linear_iterations=s.linear_iterations))
-        if not s.self_collision:
+        self_collision = s.self_collision if s.self_collision is not None else garment_type != "skirt"
+        if not self_collision:
             solver.collision.stiff_vf = solver.collision.stiff_ee = solver.collision.stiff_ef = 0.0
         pipe = newton.CollisionPipeline(model, soft_contact_gap=s.contact_gap_m)
         return model, solver, pipe, pipe.contacts()
@@ -273,7 +284,7 @@ class Draper:
                                seconds=time.perf_counter() - t0, settings=dataclasses.asdict(s), message=str(exc))
 
         try:
-            model, solver, pipe, contacts = self._build(sewn, x0, cv, cf, sample.material, s)
+            model, solver, pipe, contacts = self._build(sewn, x0, cv, cf, sample.material, s, sample.garment_type)
         except (ValueError, RuntimeError, IndexError) as exc:
             return fail_build(exc)
         springs = self._springs(model, sewn, s, dt, x0)
@@ -334,7 +345,7 @@ class Draper:
                 np.add.at(xw, welded.weld, q[sewn.weld])
                 xw /= np.bincount(welded.weld, minlength=welded.n_sim)[:, None]
                 try:
-                    model, solver, pipe, contacts = self._build(welded, xw, cv, cf, sample.material, s)
+                    model, solver, pipe, contacts = self._build(welded, xw, cv, cf, sample.material, s, sample.garment_type)
                 except (ValueError, RuntimeError, IndexError) as exc:
                     return fail_build(exc)
                 sewn = welded

@@ -116,7 +116,8 @@ def push_outside_kernel(
     out: wp.array[wp.vec3],
 ):
     """Move points that are inside a closed mesh, or closer than ``clearance``
-    to it, to ``clearance`` outside along the closest-point direction."""
+    to it, along the normal of the closest face until ``clearance`` outside
+    (points stay distinct: no two are snapped onto the same surface point)."""
     tid = wp.tid()
     p = points[tid]
     out[tid] = p
@@ -127,4 +128,5 @@ def push_outside_kernel(
         dist = wp.length(d)
         if q.sign < 0.0 or dist < clearance:
             n = wp.mesh_eval_face_normal(mesh, q.face)
-            out[tid] = c + n * clearance
+            sd = q.sign * dist
+            out[tid] = p + n * (clearance - sd)

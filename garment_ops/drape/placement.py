@@ -92,9 +92,16 @@ def _groups(n: int, pairs: np.ndarray) -> np.ndarray:
     return np.array([_find(parent, i) for i in range(n)])
 
 
-SPRING_SEAM_GAP_M = 0.03
+SPRING_SEAM_GAP_M = 0.25
 """A plain seam whose copies are further apart than this in the frontal layout
-is sewn by springs during the simulation instead of welded at build time."""
+is sewn by springs during the simulation instead of welded at build time.
+
+Measured on shirts (armholes up to 20 cm apart in the layout): welding at build
+time, with the sleeves wrapped round the arm, gave clean drapes; sewing springs
+stiff enough to stay explicit-stable (a fraction of m / dt^2) could not pull a
+sleeve cap onto a dropped-shoulder armhole against the membrane stiffness and
+left 5-7 cm gaps. So springs only take seams further apart than anything our
+pattern layouts produce."""
 
 
 def sew(sample) -> SewnMesh:
@@ -411,7 +418,10 @@ def _wrap_sleeves(sample, sewn: SewnMesh, x: np.ndarray, xz: np.ndarray, sleeve_
                 if nrm[1] < 0:  # the normal points up (towards the top seam)
                     nrm = -nrm
                 rel = pts - b2[k]
-                tt = np.clip(rel @ u, 0.0, seglen[k])
+                # the bone goes on past the shoulder (sleeve caps) and the wrist
+                lo = -np.inf if k == 0 else 0.0
+                hi = np.inf if k == len(seg) - 1 else seglen[k]
+                tt = np.clip(rel @ u, lo, hi)
                 dist = np.linalg.norm(rel - tt[:, None] * u[None, :], axis=1)
                 upd = dist < best
                 best[upd] = dist[upd]
@@ -430,7 +440,7 @@ def _wrap_sleeves(sample, sewn: SewnMesh, x: np.ndarray, xz: np.ndarray, sleeve_
             t_in, _ = project(xz[inner])
             t_out, _ = project(xz[outer])
             shift = float(np.median(t_out - t_in))
-            t_arc = np.clip(t_arc + max(shift, 0.0), 0.0, cum[-1])
+            t_arc = t_arc + max(shift, 0.0)
         # seam offsets along the arm: top seam (largest offsets), underarm (smallest)
         on_seam = sewn.side[idx] == 0
         if on_seam.sum() < 4:
@@ -446,7 +456,8 @@ def _wrap_sleeves(sample, sewn: SewnMesh, x: np.ndarray, xz: np.ndarray, sleeve_
         phi = np.pi * np.clip((off - o_under) / width, 0.0, 1.0) - 0.5 * np.pi  # -pi/2 under .. +pi/2 top
         # bone point and in-plane normal in 3D
         k = np.clip(np.searchsorted(cum, t_arc, side="right") - 1, 0, len(seg) - 1)
-        frac = np.clip((t_arc - cum[k]) / seglen[k], 0.0, 1.0)
+        frac = (t_arc - cum[k]) / seglen[k]
+        frac = np.where((k == 0) & (frac < 0), frac, np.where((k == len(seg) - 1) & (frac > 1), frac, np.clip(frac, 0.0, 1.0)))
         centre = bone[k] + frac[:, None] * (bone[k + 1] - bone[k])
         u3 = np.zeros((len(idx), 3))
         u3[:, 0], u3[:, 2] = seg[k, 0] / seglen[k], seg[k, 1] / seglen[k]

@@ -49,6 +49,7 @@ def render_preview(
         ])
         # depth along the view direction: draw far faces first
         depth = verts[faces].mean(axis=1) @ view
+        depth[len(bf):] -= 0.01  # cloth lies on the skin: let it win depth ties
         order = np.argsort(-depth, kind="stable")
         tri2d = verts[faces[order]][:, :, [a, b]].copy()
         if flip < 0:

@@ -102,7 +102,7 @@ def anchors(sample, sewn: SewnMesh, x0: np.ndarray) -> tuple[np.ndarray, float]:
 
 def sleeve_offset(sample, x0: np.ndarray, q: np.ndarray) -> float:
     """How far the sleeves are from the arms: for points along the upper arm
-    (10 %..40 % of the way from the shoulder joint to the elbow), the distance
+    (10 %..60 % of the way from the shoulder joint to the elbow), the distance
     to the nearest sleeve vertex (one placed beyond the shoulder joint); the
     largest over points and both arms, metres. 0 without sleeves. A sleeve that
     slid off leaves the upper arm uncovered and makes this large; a wide
@@ -120,7 +120,7 @@ def sleeve_offset(sample, x0: np.ndarray, q: np.ndarray) -> float:
             return float("inf")
         flip = np.array([sgn * np.sign(sh[0]), 1.0, 1.0])
         a, b = sh * flip, el * flip
-        pts = a[None, :] + np.linspace(0.1, 0.4, 7)[:, None] * (b - a)[None, :]
+        pts = a[None, :] + np.linspace(0.1, 0.6, 9)[:, None] * (b - a)[None, :]
         d = np.linalg.norm(q[sel][None, :, :] - pts[:, None, :], axis=2).min(axis=1)
         worst = max(worst, float(d.max()))
     return worst

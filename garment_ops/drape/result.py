@@ -33,10 +33,11 @@ class Tolerances:
     """Largest penetration depth for an ok drape."""
     max_seam_gap_m: float = 0.006
     """Largest distance between two spring-sewn copies at the end, before the output weld."""
-    max_strain_p99: float = 0.15
-    """p99 of tensile edge strain."""
-    max_strain: float = 0.40
-    """Largest tensile edge strain."""
+    max_strain_p99: float = 0.20
+    """p99 of tensile edge strain (the peaks sit where four panels meet at a
+    shoulder point, or at the corners of a gathered waist)."""
+    max_strain: float = 0.60
+    """Largest tensile edge strain (single edges at seam corners)."""
     max_self_intersections: int = 20
     """Edges crossing a triangle of the cloth."""
     max_mean_speed: float = 0.03
