@@ -300,7 +300,15 @@ def seam_distance(sewn: SewnMesh, xz: np.ndarray) -> np.ndarray:
 
 
 def place(
-    sample, sewn: SewnMesh, body_verts: np.ndarray, *, gap: float = 0.015, layer: float = 0.015, spread: float = 1.5
+    sample,
+    sewn: SewnMesh,
+    body_verts: np.ndarray,
+    *,
+    gap: float = 0.015,
+    layer: float = 0.015,
+    spread: float = 1.5,
+    ripple: float = 0.008,
+    ripple_wavelength: float = 0.12,
 ) -> tuple[np.ndarray, float]:
     """Initial 3D positions (nw, 3) metres of the sewn garment around the body,
     and the seam gap before welding (metres). See the module docstring.
@@ -308,7 +316,10 @@ def place(
     Sleeves overlap the bodice near the armhole in the frontal layout (the flat
     sleeve cap reaches over the shoulder); sleeve vertices off the seams lie
     ``layer`` metres further out so that the two layers do not start inside
-    each other."""
+    each other. A ripple along y (``ripple`` metres at the lowest point, fading
+    to 0 at the top, wavelength ``ripple_wavelength`` along x) seeds folds: a
+    flat panel loaded in its own plane by gravity would never buckle, and the
+    fold pattern is then what bending stiffness decides."""
     xz, seam_gap = frontal_layout(sample, sewn)
     if sample.measurements is not None:
         xz = _clear_arms(sample, sewn, xz, gap)
@@ -332,7 +343,65 @@ def place(
     x = np.stack([xz[:, 0], y, xz[:, 1]], axis=1)
     if sample.measurements is not None and sleeve.any():
         x = _wrap_sleeves(sample, sewn, x, xz, sleeve_t, layer)
+    if sample.garment_type == "skirt":
+        x = _wrap_rows(sewn, x, xz, dm, gap)
+    if ripple > 0.0:
+        # seed folds: a flat layout hangs in its own plane and never buckles
+        z = x[:, 2]
+        w = np.clip((z.max() - z) / max(float(np.ptp(z)), 1e-6), 0.0, 1.0)
+        w[sleeve] = 0.0  # sleeves sit close round the arms
+        x[:, 1] += ripple * w * np.sin(2.0 * np.pi * x[:, 0] / ripple_wavelength)
     return x, seam_gap
+
+
+def _wrap_rows(sewn: SewnMesh, x: np.ndarray, xz: np.ndarray, dm: DepthMap, gap: float, aspect: float = 0.75) -> np.ndarray:
+    """A skirt as a cone of horizontal rows round the body.
+
+    At every height the front panel runs from the right side seam to the left
+    one; front and back together go once round an ellipse of depth/width ratio
+    ``aspect`` whose perimeter is the garment's width there, centred on the
+    body. A flared hem thus starts as a wide cone around the legs (which must
+    fall into folds) instead of flat wings at the sides. Rows narrower than the
+    body plus ``gap`` are widened to clear it.
+    """
+    out = x.copy()
+    seam = sewn.side == 0
+    if seam.sum() < 4:
+        return out
+    zl = xz[seam & (xz[:, 0] > 0), :]
+    zr = xz[seam & (xz[:, 0] < 0), :]
+    if len(zl) < 2 or len(zr) < 2:
+        return out
+    zl = zl[np.argsort(zl[:, 1])]
+    zr = zr[np.argsort(zr[:, 1])]
+    z = xz[:, 1]
+    xl = np.interp(z, zl[:, 1], zl[:, 0])
+    xr = np.interp(z, zr[:, 1], zr[:, 0])
+    width = np.maximum(xl - xr, 1e-3)  # front half-perimeter at this height
+    # Ramanujan: half perimeter of an ellipse (a, aspect * a) = a * c
+    b_ = aspect
+    hh = ((1 - b_) / (1 + b_)) ** 2
+    c = 0.5 * np.pi * (1 + b_) * (1 + 3 * hh / (10 + np.sqrt(4 - 3 * hh)))
+    a = width / c
+    fy, by = dm.lookup(np.zeros_like(z), z)
+    fy2, by2 = dm.lookup(xl * 0.5, z)
+    fy3, by3 = dm.lookup(xr * 0.5, z)
+    front = np.minimum(np.minimum(fy, fy2), fy3)
+    back = np.maximum(np.maximum(by, by2), by3)
+    yc = 0.5 * (front + back)
+    half_depth = 0.5 * (back - front) + gap
+    a = np.maximum(a, half_depth / aspect)
+    t = np.clip((xz[:, 0] - xr) / width, 0.0, 1.0)  # 0 right seam .. 1 left seam
+    side = sewn.side.astype(np.float64)
+    # front: angle from pi (right, -x) down through -pi/2 (front, -y) to 0 (left)
+    ang = np.where(side > 0, np.pi + np.pi * t, np.pi - np.pi * t)
+    ang = np.where(side == 0, np.where(xz[:, 0] > 0, 0.0, np.pi), ang)
+    ex = a * np.cos(ang)
+    ey = -np.abs(aspect * a * np.sin(ang)) * np.where(side > 0, -1.0, 1.0)
+    ey = np.where(side == 0, 0.0, ey)
+    out[:, 0] = ex
+    out[:, 1] = yc + ey
+    return out
 
 
 def _clear_arms(sample, sewn: SewnMesh, xz: np.ndarray, gap: float) -> np.ndarray:
