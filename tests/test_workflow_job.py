@@ -62,13 +62,14 @@ def head():
             pytest.fail("ray start --head did not come up")
         time.sleep(1.0)
     yield url, env
-    try:
-        os.killpg(proc.pid, signal.SIGTERM)
-        proc.wait(30)
-    except (ProcessLookupError, subprocess.TimeoutExpired):
+    for sig, wait in ((signal.SIGTERM, 10), (signal.SIGKILL, 10)):  # the group: ray start and what it started
         try:
-            os.killpg(proc.pid, signal.SIGKILL)
+            os.killpg(proc.pid, sig)
         except ProcessLookupError:
+            break
+        try:
+            proc.wait(wait)
+        except subprocess.TimeoutExpired:
             pass
     shutil.rmtree(tmp, ignore_errors=True)
 
@@ -99,3 +100,68 @@ def test_ray_job_submit_runs_the_build(head, tmp_path):
     assert all((s == S.OK) == (reasons[i] == 0) for i, s in enumerate(status))
     assert np.isfinite(root["skirt"]["finished_at"][:]).all()
     assert (tmp_path / "mlflow.db").exists()
+
+
+def _consistent(store: Path) -> np.ndarray:
+    grp = S.open_root(str(store))["skirt"]
+    status = grp["status"][:]
+    for i in np.flatnonzero(status != S.PENDING):
+        assert np.isfinite(grp["finished_at"][i])
+        if status[i] == S.OK:
+            assert np.isfinite(grp["verts"][i]).all()
+        else:
+            assert grp["reason"][i] != 0
+    return status
+
+
+def test_ray_job_stop_leaves_a_consistent_store_and_resubmit_continues(head, tmp_path):
+    url, env = head
+    cfg = tmp_path / "job.json"
+    cfg.write_text(json.dumps({
+        "garment_types": ["skirt"], "samples_per_type": 16, "resolution": "coarse", "sketches_per_drape": 1,
+        "time_budget_s": 10, "retry_gentler": False, "drape": {"substeps": 4, "min_frames": 8, "max_frames": 20},
+        "progress_interval_s": 2, "mlflow_uri": "off",
+    }))
+    store = tmp_path / "stop.zarr"
+    ray_bin = str(BIN / "ray")
+
+    def submit(sid: str, wait: bool) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            [ray_bin, "job", "submit", "--address", url, "--submission-id", sid, "--working-dir", str(REPO)]
+            + ([] if wait else ["--no-wait"])
+            + ["--", "python", "-m", "workflows.build_dataset", "--config", str(cfg), "--store", str(store)],
+            env=env, cwd=REPO, capture_output=True, text=True, timeout=400)
+
+    r = submit("garment-stop-1", wait=False)
+    assert r.returncode == 0, r.stdout + r.stderr
+    t0 = time.monotonic()
+    while True:
+        try:
+            if (S.open_root(str(store))["skirt"]["status"][:] != S.PENDING).sum() >= 2:
+                break
+        except Exception:  # noqa: BLE001 - not created yet
+            pass
+        assert time.monotonic() - t0 < 240, "the job made no progress"
+        time.sleep(0.5)
+    r = subprocess.run([ray_bin, "job", "stop", "--address", url, "garment-stop-1"], env=env, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    st = subprocess.run([ray_bin, "job", "status", "--address", url, "garment-stop-1"], env=env,
+                        capture_output=True, text=True, timeout=60)
+    assert "stopped" in (st.stdout + st.stderr).lower()
+    logs = subprocess.run([ray_bin, "job", "logs", "--address", url, "garment-stop-1"], env=env,
+                          capture_output=True, text=True, timeout=60).stdout
+    assert "interrupted" in logs, logs[-2000:]  # SIGTERM took the graceful path
+    time.sleep(2.0)  # its cancelled tasks are gone
+    status = _consistent(store)
+    done = np.flatnonzero(status != S.PENDING)
+    assert 2 <= len(done) < 16
+    stamp = S.open_root(str(store))["skirt"]["finished_at"][:]
+
+    r = submit("garment-stop-2", wait=True)  # the same job again continues the store
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    status = _consistent(store)
+    assert (status != S.PENDING).all()
+    grp = S.open_root(str(store))["skirt"]
+    assert np.array_equal(grp["finished_at"][:][done], stamp[done])
+    assert (grp["sim_count"][:][done] == 1).all()

@@ -176,7 +176,8 @@ class Tracker:
                 pass
             exp = mlflow.get_experiment_by_name(self.experiment)
         params = _flatten(config.to_dict())
-        if previous and previous.get("mlflow_uri") == self.uri and previous.get("config") == params:
+        params["mlflow_uri"] = self.uri  # the resolved one
+        if previous and previous.get("mlflow_uri") == self.uri and previous.get("config") == _flatten(config.to_dict()):
             try:
                 mlflow.start_run(run_id=previous["run_id"])
                 self.run_id = previous["run_id"]
@@ -200,6 +201,8 @@ class Tracker:
                            step=self.step)
 
     def finish(self, url: str, storage_options: dict, summary: dict, status: str) -> None:
+        """Log the contact sheet (skipped when interrupted: ``ray job stop`` gives
+        seconds before SIGKILL), the failures and the summary; end the run."""
         if not self.on or self.run_id is None:
             return
         import mlflow
@@ -208,7 +211,7 @@ class Tracker:
 
         with tempfile.TemporaryDirectory() as tmp:
             d = Path(tmp)
-            if contact_sheet(url, d / "contact_sheet.png", n=8, storage_options=storage_options):
+            if status == "FINISHED" and contact_sheet(url, d / "contact_sheet.png", n=8, storage_options=storage_options):
                 mlflow.log_artifact(str(d / "contact_sheet.png"))
             (d / "failures.json").write_text(json.dumps(failures(url, storage_options), indent=1))
             (d / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
@@ -389,16 +392,16 @@ def run_build(config: BuildConfig, *, address: str | None = None, tty: bool | No
     if in_main:
         signal.signal(signal.SIGTERM, on_term)
     t0 = time.monotonic()
-    last_metrics = t0
+    last_metrics = last_watch = t0
     try:
         while queue or inflight:
             while queue and len(inflight) < limit:
                 i, t = queue.popleft()
-                inflight[task.remote(cfg_ref, url, t, i)] = (t, i, time.monotonic())
+                inflight[task.remote(cfg_ref, url, t, i)] = (t, i, time.time(), False)
                 report.submitted += 1
             ready, _ = ray.wait(list(inflight), num_returns=1, timeout=1.0)
             for ref in ready:
-                t, i, _ = inflight.pop(ref)
+                t, i, _, _ = inflight.pop(ref)
                 try:
                     res = ray.get(ref)
                 except ray.exceptions.TaskCancelledError:
@@ -423,11 +426,16 @@ def run_build(config: BuildConfig, *, address: str | None = None, tty: bool | No
                     report.reasons[res["reason"]] = report.reasons.get(res["reason"], 0) + 1
                 progress.update(res["status"], res.get("reason"))
             now = time.monotonic()
-            for ref, (t, i, since) in list(inflight.items()):
-                if now - since > hard_timeout:
-                    log.warning("sample %s %d ran %.0f s (> %.0f s): cancelling it", t, i, now - since, hard_timeout)
-                    ray.cancel(ref, force=True)
-                    inflight[ref] = (t, i, math.inf)  # cancel once
+            if now - last_watch >= 30.0:  # tasks record when they start: a hung one is cancelled
+                last_watch = now
+                wall = time.time()
+                for ref, (t, i, submitted, cancelled) in list(inflight.items()):
+                    started = float(root[t]["started_at"][i])  # NaN, or older than this submission: queued
+                    if not cancelled and started >= submitted - 5.0 and wall - started > hard_timeout:
+                        log.warning("sample %s %d has run %.0f s (> %.0f s): cancelling it", t, i, wall - started,
+                                    hard_timeout)
+                        ray.cancel(ref, force=True)
+                        inflight[ref] = (t, i, submitted, True)
             progress.tick()
             if now - last_metrics >= max(5.0, config.progress_interval_s):
                 last_metrics = now
@@ -538,6 +546,9 @@ def main(argv=None) -> int:
     except GarmentError as exc:
         print(f"build_dataset: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # before the build loop (connecting, creating the store)
+        print("build_dataset: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

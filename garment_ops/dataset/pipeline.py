@@ -40,6 +40,7 @@ def build_sample(config: BuildConfig, draper, grp, garment_type: str, index: int
     if current != S.PENDING:  # finished before (a retried task whose first try got this far)
         return {"garment_type": garment_type, "index": index, "status": S.STATUS_NAMES[current], "skipped": True,
                 "reason": None, "seconds": {}}
+    S.mark_started(grp, index)
     stats: dict = {}
     seconds: dict = {}
     t0 = time.perf_counter()

@@ -15,6 +15,7 @@ chunk lose writes)::
     <type>/sketches    (N, A, S, S)  uint8    A sketches per drape (0 = clean, then augmented), 255 = white
     <type>/stats       (N, K)        float32  attrs["stats_names"]: timings, frames, quality figures
     <type>/sim_count   (N,)          int32    how many times this sample was simulated
+    <type>/started_at  (N,)          float64  unix time its (latest) task started it
     <type>/finished_at (N,)          float64  unix time its status was written
     <type>/split       (N,)          uint8    0 train, 1 test (written by the driver only)
 
@@ -50,7 +51,7 @@ WORKFLOW_REASONS = {
 TIMING_STATS = ("spec_seconds", "drape_seconds", "compile_seconds", "sketch_seconds", "write_seconds",
                 "frames", "attempts", "sim_time_s")
 TASK_ARRAYS = ("status", "reason", "seed", "params", "material", "betas", "verts", "uv", "sketches", "stats",
-               "sim_count", "finished_at")
+               "sim_count", "started_at", "finished_at")
 
 
 def reason_codes() -> list[str]:
@@ -178,6 +179,7 @@ def _create_arrays(grp, n: int, attrs: dict, config) -> None:
         "sketches": ((n, a, s, s), (1, a, s, s), "uint8", 255),
         "stats": ((n, k), (1, k), "float32", math.nan),
         "sim_count": ((n,), (1,), "int32", 0),
+        "started_at": ((n,), (1,), "float64", math.nan),
         "finished_at": ((n,), (1,), "float64", math.nan),
         # written by the driver alone, before any task: larger chunks are safe
         "split": ((n,), (4096,), "uint8", 0),
@@ -289,6 +291,11 @@ def bump_sim_count(grp, index: int) -> int:
     c = int(arr[index]) + 1
     arr[index] = c
     return c
+
+
+def mark_started(grp, index: int) -> None:
+    """Record when a task started ``index`` (the driver's watchdog reads it)."""
+    grp["started_at"][int(index)] = time.time()
 
 
 def write_sample(grp, index: int, rec: SampleRecord) -> float:
