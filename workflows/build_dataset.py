@@ -67,7 +67,7 @@ def simulate_sample(config_dict: dict, url: str, garment_type: str, index: int) 
     from garment_ops.dataset.config import from_dict
     from garment_ops.dataset.pipeline import build_sample
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     config = from_dict(config_dict)
     warm = "draper" in _WORKER
     draper = _worker_draper(config)
@@ -76,6 +76,7 @@ def simulate_sample(config_dict: dict, url: str, garment_type: str, index: int) 
     out = build_sample(config, draper, grp, garment_type, index)
     out["seconds"]["worker_start"] = 0.0 if warm else startup
     out["seconds"]["task"] = time.perf_counter() - t0
+    out["seconds"]["cpu"] = time.process_time() - c0  # below "task" when other processes take the core
     out["pid"] = os.getpid()
     return out
 
@@ -132,7 +133,7 @@ class Progress:
         now = time.monotonic()
         if self.bar is None and (force or now - self.last >= self.interval):
             self.last = now
-            print(self.line(), flush=True)
+            print(self.line(), file=sys.stderr, flush=True)  # stdout stays for --json
 
     def close(self) -> None:
         if self.bar is not None:
