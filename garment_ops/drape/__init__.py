@@ -1,8 +1,49 @@
 """Draping sewing patterns on bodies with Newton's Style3D cloth solver (CPU).
 
     from garment_ops.drape import Draper
-    draper = Draper()                      # one per process: kernels compile once
+    draper = Draper()                      # one per process/core: kernels load once
     result = draper.drape(sample, body)    # a DrapeResult: status, reason, verts, quality
+    result.verts                           # (n, 3) float32 metres, template topology, seams welded
+    result.report()                        # JSON-ready: status, reason, every quality figure
+
+The method (builder -> model -> states -> solver):
+
+1. **Sew** (:func:`placement.sew`): the stitched vertex pairs of the pattern are
+   welded by union-find, so the simulation mesh is one closed-up garment; every
+   triangle keeps its own panel-space rest shape (Style3D's ``panel_indices``).
+   Gathered edges get a pre-gathered rest shape (:func:`placement.pregather`).
+   Seams whose copies lie more than 60 cm apart in the layout would be sewn by
+   shrinking springs and welded after (not used by our patterns; see
+   :data:`placement.SPRING_SEAM_GAP_M`).
+2. **Place** (:func:`placement.place`): the frontal layout of the patterns
+   (front panels at x = u, back panels at x = -u, z = v) gives x and z; a depth
+   map of the body gives y, with front-to-back seams on the body's mid-plane and
+   the panels on a shell 1.5 cm outside it. Sleeves become tubes round the arm
+   bone (shoulder -> elbow -> wrist joints), slid along the arm to meet the
+   armhole; bodice parts lying over the A-pose arm are pushed off it; a skirt
+   becomes a cone of horizontal rows round the hips and legs; a small ripple
+   seeds folds; anything still inside the collision body is pushed 6 mm out.
+3. **Build** (:func:`builder.build_model`): ``style3d.add_cloth_mesh`` with the
+   material's stiffness (:mod:`.stiffness`), the body's collision proxy as a
+   static mesh shape, soft contacts.
+4. **Settle** (:class:`Draper`): gravity from the start; 60 frames/s, 5 solver
+   steps per frame (300 Hz), 3 non-linear and 10 PCG iterations; collision
+   detection once per frame; cloth self-collision for shirts and kimonos. The
+   drape is static when the mean speed is below 2 cm/s *and* no vertex moved
+   more than 4 mm over the last 6 frames (0.1 s). Budget 90 s per attempt; a
+   failed attempt is retried once with half the time step, one more iteration
+   and self-collision on.
+5. **Measure** (:mod:`.quality`) against the full-resolution body, and classify
+   (reason codes in :data:`REASONS`, thresholds in :class:`Tolerances`).
+
+Material (see :mod:`.stiffness`): ``tri_aniso_ke = (stretch, stretch, shear)``
+N/m, ``edge_aniso_ke = bend / 3.2`` per direction, areal density 0.15 kg/m^2.
+
+Known limits (measured): the drape keeps much of its placed shape. Style3D's
+fixed system matrix damps out-of-plane motion and its membrane resists the
+compression that would buckle a flared hem into folds, so bending stiffness
+changes a skirt by millimetres only (also at 2400 Hz), and halving the step
+changes the end shape by 1-2 cm on average.
 """
 
 from .draper import Draper, DrapeSettings

@@ -92,7 +92,7 @@ def _groups(n: int, pairs: np.ndarray) -> np.ndarray:
     return np.array([_find(parent, i) for i in range(n)])
 
 
-SPRING_SEAM_GAP_M = 0.25
+SPRING_SEAM_GAP_M = 0.6
 """A plain seam whose copies are further apart than this in the frontal layout
 is sewn by springs during the simulation instead of welded at build time.
 
@@ -100,7 +100,7 @@ Measured on shirts (armholes up to 20 cm apart in the layout): welding at build
 time, with the sleeves wrapped round the arm, gave clean drapes; sewing springs
 stiff enough to stay explicit-stable (a fraction of m / dt^2) could not pull a
 sleeve cap onto a dropped-shoulder armhole against the membrane stiffness and
-left 5-7 cm gaps. So springs only take seams further apart than anything our
+left 5-7 cm gaps. So springs only take seams further apart (60 cm) than anything our
 pattern layouts produce."""
 
 

@@ -55,12 +55,14 @@ def self_intersections(points: np.ndarray, faces: np.ndarray) -> int:
     return int(hits.numpy().sum())
 
 
-def edge_strain(sewn: SewnMesh, qq: np.ndarray) -> np.ndarray:
+def edge_strain(sewn: SewnMesh, qq: np.ndarray, *, pattern: bool = False) -> np.ndarray:
     """Strain len / rest - 1 of every template edge of the welded output ``qq``
-    (n, 3) against the pattern's own rest lengths (so gathers read as
-    compression, never as tension)."""
+    (n, 3): against the simulated rest shape (gathered edges pre-gathered), or
+    with ``pattern=True`` against the pattern's own rest lengths (where gathers
+    read as compression)."""
     e = mesh_edges(sewn.template_faces)
-    rest = np.linalg.norm(sewn.pattern_rest_m[e[:, 0]] - sewn.pattern_rest_m[e[:, 1]], axis=1)
+    r = sewn.pattern_rest_m if pattern else sewn.rest_m
+    rest = np.linalg.norm(r[e[:, 0]] - r[e[:, 1]], axis=1)
     cur = np.linalg.norm(qq[e[:, 0]] - qq[e[:, 1]], axis=1)
     return cur / np.maximum(rest, 1e-9) - 1.0
 
@@ -159,7 +161,7 @@ def measure(
     tens = np.maximum(s, 0.0)
     qual.strain_p99 = float(np.percentile(tens, 99))
     qual.strain_max = float(tens.max())
-    qual.compression_p01 = float(np.percentile(s, 1))
+    qual.compression_p01 = float(np.percentile(edge_strain(sewn, out, pattern=True), 1))
     qual.self_intersections = self_intersections(q, sewn.faces)
     sp = np.linalg.norm(qd, axis=1)
     qual.mean_speed = float(sp.mean())

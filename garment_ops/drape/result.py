@@ -70,10 +70,12 @@ class Quality:
     seam_gaps_m: dict = field(default_factory=dict)
     """Per spring-sewn stitch: its largest gap before the output weld."""
     strain_p99: float = 0.0
-    """p99 of tensile edge strain (len / rest - 1, >= 0)."""
+    """p99 of tensile edge strain (len / rest - 1, >= 0), against the simulated
+    rest shape (gathered edges pre-gathered)."""
     strain_max: float = 0.0
     compression_p01: float = 0.0
-    """1st percentile of edge strain (negative: compression, e.g. gathers)."""
+    """1st percentile of edge strain against the pattern's rest lengths
+    (negative: compression, e.g. gathers)."""
     self_intersections: int = 0
     mean_speed: float = 0.0
     max_speed: float = 0.0
