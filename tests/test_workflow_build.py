@@ -288,6 +288,8 @@ def test_worker_killed_mid_build_still_completes(ray_cluster, tmp_path):
                 if cmd.startswith("ray::simulate_sample"):
                     time.sleep(0.5)  # mid-drape
                     try:
+                        if not " ".join(p.cmdline()).startswith("ray::simulate_sample"):
+                            continue  # it finished meanwhile: an idle worker is no test
                         p.kill()
                         killed.append(p.info["pid"])
                     except psutil.NoSuchProcess:
