@@ -165,3 +165,28 @@ def test_ray_job_stop_leaves_a_consistent_store_and_resubmit_continues(head, tmp
     grp = S.open_root(str(store))["skirt"]
     assert np.array_equal(grp["finished_at"][:][done], stamp[done])
     assert (grp["sim_count"][:][done] == 1).all()
+
+
+def test_garment_dataset_build_starts_its_own_ray(tmp_path):
+    """The main job's path: no address anywhere, so the build starts (and stops) a local Ray."""
+    cfg = tmp_path / "one.json"
+    cfg.write_text(json.dumps({
+        "garment_types": ["kimono"], "samples_per_type": 1, "resolution": "coarse", "sketches_per_drape": 2,
+        "time_budget_s": 10, "retry_gentler": False, "drape": {"substeps": 4, "min_frames": 8, "max_frames": 20},
+        "workers": 1, "store": str(tmp_path / "one.zarr"),
+    }))
+    tmp = tempfile.mkdtemp(prefix="gemb", dir="/tmp")
+    env = {**os.environ, "TMPDIR": tmp, "RAY_TMPDIR": tmp, "RAY_USAGE_STATS_ENABLED": "0",
+           "MLFLOW_DISABLE_TELEMETRY": "true"}
+    env.pop("RAY_ADDRESS", None)
+    try:
+        r = subprocess.run([sys.executable, "-m", "garment_ops.cli", "dataset", "build", "--config", str(cfg)],
+                           env={**env, "PYTHONPATH": str(REPO)}, cwd=tmp_path,
+                           capture_output=True, text=True, timeout=300)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    assert "build finished" in r.stdout and "mlflow ui --backend-store-uri sqlite:///" in r.stdout
+    assert (tmp_path / "mlflow.db").exists(), "the default tracking store sits next to a local store"
+    status = S.open_root(str(tmp_path / "one.zarr"))["kimono"]["status"][:]
+    assert (status != S.PENDING).all()
