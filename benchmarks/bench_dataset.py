@@ -38,10 +38,7 @@ def run(config_path: str, workers: int, samples_per_type: int | None, tmp: Path)
     ray.init(address="local", num_cpus=workers, include_dashboard=False, log_to_driver=False,
              _temp_dir=str(tmp / "ray"))
     try:
-        busy0, mine0, steal0 = _busy_cpu_s(), _own_cpu_s(tmp), _steal_s()
         rep = run_build(cfg, tty=False)
-        background = max(0.0, (_busy_cpu_s() - busy0) - (_own_cpu_s(tmp) - mine0)) / max(rep.wall_s, 1e-9)
-        steal = (_steal_s() - steal0) / max(rep.wall_s, 1e-9)
     finally:
         ray.shutdown()
     d = rep.to_dict()
@@ -61,41 +58,7 @@ def run(config_path: str, workers: int, samples_per_type: int | None, tmp: Path)
         },
         "sum_task_s": s.get("task", 0.0),
         "cpu_per_wall": s.get("cpu", 0.0) / max(s.get("task", 0.0), 1e-9),
-        "background_cores": background,
-        "steal_cores": steal,
     }
-
-
-def _busy_cpu_s() -> float:
-    """CPU-seconds the whole machine spent busy so far."""
-    import psutil
-
-    t = psutil.cpu_times()
-    return sum(getattr(t, k, 0.0) for k in ("user", "nice", "system", "irq", "softirq"))
-
-
-def _steal_s() -> float:
-    """CPU-seconds the hypervisor took from this VM's vCPUs so far."""
-    import psutil
-
-    return getattr(psutil.cpu_times(), "steal", 0.0)
-
-
-def _own_cpu_s(tmp: Path) -> float:
-    """CPU-seconds of this process and of this benchmark's Ray processes and workers
-    (they inherit its TMPDIR; Ray detaches them from our process tree)."""
-    import psutil
-
-    total = 0.0
-    me = os.getpid()
-    for p in psutil.process_iter(["pid", "cmdline"]):
-        try:
-            if p.info["pid"] == me or p.environ().get("TMPDIR") == str(tmp):
-                c = p.cpu_times()
-                total += c.user + c.system + getattr(c, "children_user", 0.0) + getattr(c, "children_system", 0.0)
-        except psutil.Error:
-            pass
-    return total
 
 
 def main(argv=None) -> int:
@@ -121,20 +84,18 @@ def main(argv=None) -> int:
         return 0
     print(f"dataset build benchmark: {args.config}, {results[0]['samples']} samples per run")
     print(f"{'workers':>7} {'samples/min':>12} {'wall s':>8} {'ok':>4} {'failed':>6} {'drape':>7} {'sim start':>9} "
-          f"{'sketch':>7} {'spec':>6} {'writes':>7} {'outside sim+render':>19} {'task cpu/wall':>13} {'other load':>10} {'steal':>9}")
+          f"{'sketch':>7} {'spec':>6} {'writes':>7} {'outside sim+render':>19} {'task cpu/wall':>13}")
     for r in results:
         sh = r["share"]
         print(f"{r['workers']:>7} {r['samples_per_min']:>12.2f} {r['wall_s']:>8.1f} {r['ok']:>4} {r['failed']:>6} "
               f"{sh['drape']:>7.1%} {sh['simulator_start']:>9.1%} {sh['sketch']:>7.1%} {sh['spec']:>6.1%} "
-              f"{sh['store_writes']:>7.1%} {sh['outside_sim_render']:>19.1%} {r['cpu_per_wall']:>13.0%} "
-              f"{r['background_cores']:>6.2f} cpu {r['steal_cores']:>5.2f} cpu")
+              f"{sh['store_writes']:>7.1%} {sh['outside_sim_render']:>19.1%} {r['cpu_per_wall']:>13.0%}")
     if eff is not None:
         print(f"scaling efficiency 1 -> 2 workers: {eff:.1%} (target >= 85 %)")
         e_cpu = eff * by[1]["cpu_per_wall"] / max(by[2]["cpu_per_wall"], 1e-9)
         print(f"  per CPU-second the workers actually got (task cpu/wall): {e_cpu:.1%}")
-    print(f"('task cpu/wall': CPU time of the tasks over their wall time, below 100 % when other processes "
-          f"take the cores; 'other load': cores busy with other processes, of {os.cpu_count()}; 'steal': cores the "
-          f"hypervisor took from this VM)")
+    print("('task cpu/wall': CPU time of the tasks over their wall time; below 100 % when other processes take "
+          "the cores, as on a shared machine)")
     return 0
 
 
