@@ -61,7 +61,8 @@ def _assert_good(sample, result):
     assert q.seam_gap_m <= TOL.max_seam_gap_m
     for st in sample.stitches:  # welded: both copies at the same place
         assert np.allclose(result.verts[st.a], result.verts[st.b])
-    assert q.strain_p99 <= TOL.max_strain_p99 and q.strain_max <= TOL.max_strain, q
+    assert q.strain_p99 <= TOL.max_strain_p99 and q.strain_p999 <= TOL.max_strain_p999, q
+    assert q.strain_max < 1.0, q  # no edge anywhere near twice its rest length
     assert q.anchor_drop_m <= TOL.max_anchor_drop_m, q
     assert q.on_arms, q
     assert result.status == "ok", (result.reason, q)

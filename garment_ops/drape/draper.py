@@ -50,7 +50,7 @@ class DrapeSettings:
     linear_iterations: int = 10
     """PCG iterations per non-linear iteration."""
     min_frames: int = 12
-    max_frames: int = 90
+    max_frames: int = 120
     settle_window: int = 6
     """Frames over which the shape must have stopped changing."""
     settle_mean_speed: float = 0.02

@@ -160,6 +160,7 @@ def measure(
     s = edge_strain(sewn, out)
     tens = np.maximum(s, 0.0)
     qual.strain_p99 = float(np.percentile(tens, 99))
+    qual.strain_p999 = float(np.percentile(tens, 99.9))
     qual.strain_max = float(tens.max())
     qual.compression_p01 = float(np.percentile(edge_strain(sewn, out, pattern=True), 1))
     qual.self_intersections = self_intersections(q, sewn.faces)
@@ -186,7 +187,7 @@ def classify(qual: Quality, tol: Tolerances, settled: bool) -> str | None:
         return "seam_open"
     if qual.inside_fraction > tol.max_inside_fraction or qual.max_penetration_m > tol.max_penetration_m:
         return "penetration"
-    if qual.strain_p99 > tol.max_strain_p99 or qual.strain_max > tol.max_strain:
+    if qual.strain_p99 > tol.max_strain_p99 or qual.strain_p999 > tol.max_strain_p999:
         return "overstretched"
     if qual.self_intersections > tol.max_self_intersections:
         return "self_intersection"

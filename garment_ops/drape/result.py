@@ -36,8 +36,11 @@ class Tolerances:
     max_strain_p99: float = 0.20
     """p99 of tensile edge strain (the peaks sit where four panels meet at a
     shoulder point, or at the corners of a gathered waist)."""
-    max_strain: float = 0.60
-    """Largest tensile edge strain (single edges at seam corners)."""
+    max_strain_p999: float = 0.40
+    """p99.9 of tensile edge strain. The single largest edge is reported
+    (``strain_max``) but not gated: it sits at re-entrant corners (a kimono's
+    armpit, four panels at a shoulder point), stress singularities of the
+    continuum where edge strain grows with mesh resolution."""
     max_self_intersections: int = 20
     """Edges crossing a triangle of the cloth."""
     max_mean_speed: float = 0.03
@@ -72,6 +75,7 @@ class Quality:
     strain_p99: float = 0.0
     """p99 of tensile edge strain (len / rest - 1, >= 0), against the simulated
     rest shape (gathered edges pre-gathered)."""
+    strain_p999: float = 0.0
     strain_max: float = 0.0
     compression_p01: float = 0.0
     """1st percentile of edge strain against the pattern's rest lengths
