@@ -272,6 +272,17 @@ def test_resume_after_ctrl_c_never_resimulates_and_growing_appends(ray_cluster, 
 # ---------------------------------------------------------------- faults
 
 
+def _wait_started(url: str, t: str, stop: threading.Event) -> None:
+    """Until a task of this store has recorded its start."""
+    while not stop.is_set():
+        try:
+            if np.isfinite(S.open_root(url)[t]["started_at"][:]).any():
+                return
+        except Exception:  # noqa: BLE001 - the store is being created
+            pass
+        time.sleep(0.05)
+
+
 def test_worker_killed_mid_build_still_completes(ray_cluster, tmp_path):
     import psutil
 
@@ -282,6 +293,7 @@ def test_worker_killed_mid_build_still_completes(ray_cluster, tmp_path):
     stop = threading.Event()
 
     def killer():
+        _wait_started(cfg.store, "kimono", stop)
         while not stop.is_set() and not killed:
             for p in psutil.process_iter(["pid", "cmdline"]):
                 cmd = " ".join(p.info["cmdline"] or [])
@@ -309,3 +321,52 @@ def test_worker_killed_mid_build_still_completes(ray_cluster, tmp_path):
     assert "worker_lost" not in report.reasons, "one kill is absorbed by the task's retries"
     statuses = assert_consistent(cfg.store)
     assert all((s != S.PENDING).all() for s in statuses.values())
+
+
+def test_a_sample_past_its_hard_timeout_is_cancelled_and_recorded(ray_cluster, tmp_path):
+    # a drape that cannot settle before 2,000 frames, and a hard limit of 6 s
+    cfg = tiny(tmp_path, garment_types=["skirt"], samples_per_type=1, mlflow_uri="off", time_budget_s=300,
+               drape={"substeps": 4, "min_frames": 2000, "max_frames": 2000}, hard_timeout_s=6)
+    from workflows.build_dataset import run_build
+
+    report = run_build(cfg, tty=False)
+    assert report.status == "finished" and report.reasons == {"hard_timeout": 1}
+    grp = S.open_root(cfg.store)["skirt"]
+    assert grp["status"][0] == S.FAILED and grp.attrs["reason_codes"][grp["reason"][0]] == "hard_timeout"
+    assert_consistent(cfg.store)
+
+
+def test_a_sample_whose_worker_keeps_dying_is_failed_with_worker_lost(ray_cluster, tmp_path):
+    import psutil
+
+    from workflows.build_dataset import run_build
+
+    # no retries: the one kill is final for its sample
+    cfg = tiny(tmp_path, garment_types=["skirt"], samples_per_type=2, mlflow_uri="off", max_task_retries=0)
+    killed: list[int] = []
+    stop = threading.Event()
+
+    def killer():
+        _wait_started(cfg.store, "skirt", stop)  # this build's task runs (not a worker of an earlier test)
+        while not stop.is_set() and not killed:
+            for p in psutil.process_iter(["pid", "cmdline"]):
+                if " ".join(p.info["cmdline"] or []).startswith("ray::simulate_sample"):
+                    try:
+                        p.kill()
+                        killed.append(p.info["pid"])
+                    except psutil.NoSuchProcess:
+                        continue
+                    break
+            time.sleep(0.02)
+
+    th = threading.Thread(target=killer, daemon=True)
+    th.start()
+    try:
+        report = run_build(cfg, tty=False)
+    finally:
+        stop.set()
+        th.join(5)
+    assert killed
+    assert report.status == "finished" and report.reasons.get("worker_lost", 0) >= 1
+    statuses = assert_consistent(cfg.store)
+    assert (statuses["skirt"] != S.PENDING).all()

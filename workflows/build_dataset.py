@@ -366,7 +366,8 @@ def run_build(config: BuildConfig, *, address: str | None = None, tty: bool | No
     task = ray.remote(simulate_sample).options(
         num_cpus=1, max_retries=config.max_task_retries, retry_exceptions=[OSError], name="simulate_sample")
     cfg_ref = ray.put(config.to_dict())
-    hard_timeout = 3.0 * config.time_budget_s + 120.0
+    hard_timeout = config.hard_timeout_s or 3.0 * config.time_budget_s + 120.0
+    watch_every = min(30.0, hard_timeout / 2.0)
     limit = max_inflight or max(2, int(2 * cpus))
     report = BuildReport(store=url, status="finished", cpus=min(cpus, max(1, len(todo))))
     seconds: collections.Counter = collections.Counter()
@@ -427,7 +428,7 @@ def run_build(config: BuildConfig, *, address: str | None = None, tty: bool | No
                     report.reasons[res["reason"]] = report.reasons.get(res["reason"], 0) + 1
                 progress.update(res["status"], res.get("reason"))
             now = time.monotonic()
-            if now - last_watch >= 30.0:  # tasks record when they start: a hung one is cancelled
+            if now - last_watch >= watch_every:  # tasks record when they start: a hung one is cancelled
                 last_watch = now
                 wall = time.time()
                 for ref, (t, i, submitted, cancelled) in list(inflight.items()):

@@ -67,6 +67,10 @@ class BuildConfig:
     """Overrides of :class:`garment_ops.drape.DrapeSettings` fields (e.g. max_frames)."""
     max_task_retries: int = 3
     """Ray retries of a sample whose worker process or node died."""
+    hard_timeout_s: float | None = None
+    """A sample's task running longer than this is cancelled and recorded as failed
+    (``hard_timeout``); None: 3 x time_budget_s + 120 s. A safety net for hangs: the
+    drape itself stops at its budget."""
     workers: int | None = None
     """CPUs of an embedded Ray (None: all of this machine); ignored on a cluster."""
     progress_interval_s: float = 30.0
@@ -95,6 +99,9 @@ class BuildConfig:
         if not (isinstance(self.time_budget_s, (int, float)) and math.isfinite(self.time_budget_s) and self.time_budget_s > 0):
             raise GarmentError(f"time_budget_s must be a positive number of seconds, got {self.time_budget_s}")
         _int(self.max_task_retries, "max_task_retries", 0, 100)
+        if self.hard_timeout_s is not None and not (isinstance(self.hard_timeout_s, (int, float))
+                                                    and math.isfinite(self.hard_timeout_s) and self.hard_timeout_s > 0):
+            raise GarmentError(f"hard_timeout_s must be a positive number of seconds or null, got {self.hard_timeout_s}")
         if self.workers is not None:
             _int(self.workers, "workers", 1)
         if not self.progress_interval_s > 0:
