@@ -283,31 +283,39 @@ def _wait_started(url: str, t: str, stop: threading.Event) -> None:
         time.sleep(0.05)
 
 
-def test_worker_killed_mid_build_still_completes(ray_cluster, tmp_path):
+def _build_while_killing(cfg, garment_type: str, mid_drape_s: float):
+    """Run a build while a thread kills one simulation worker of it.
+
+    The killer waits until a task of this build has started; with
+    ``mid_drape_s`` > 0 it waits that long and kills the worker only if it is
+    still simulating (an idle worker is no test). Returns (report, killed pids).
+    """
     import psutil
 
     from workflows.build_dataset import run_build
 
-    cfg = tiny(tmp_path, garment_types=["kimono", "skirt"], samples_per_type=3, mlflow_uri="off")
     killed: list[int] = []
     stop = threading.Event()
 
+    def simulating(p) -> bool:
+        return " ".join(p.cmdline() or []).startswith("ray::simulate_sample")
+
     def killer():
-        _wait_started(cfg.store, "kimono", stop)
+        _wait_started(cfg.store, garment_type, stop)
         while not stop.is_set() and not killed:
             for p in psutil.process_iter(["pid", "cmdline"]):
-                cmd = " ".join(p.info["cmdline"] or [])
-                if cmd.startswith("ray::simulate_sample"):
-                    time.sleep(0.5)  # mid-drape
+                if " ".join(p.info["cmdline"] or []).startswith("ray::simulate_sample"):
                     try:
-                        if not " ".join(p.cmdline()).startswith("ray::simulate_sample"):
-                            continue  # it finished meanwhile: an idle worker is no test
+                        if mid_drape_s > 0:
+                            time.sleep(mid_drape_s)
+                            if not simulating(p):
+                                continue  # it finished meanwhile
                         p.kill()
                         killed.append(p.info["pid"])
                     except psutil.NoSuchProcess:
                         continue
                     break
-            time.sleep(0.05)
+            time.sleep(0.02)
 
     th = threading.Thread(target=killer, daemon=True)
     th.start()
@@ -316,6 +324,12 @@ def test_worker_killed_mid_build_still_completes(ray_cluster, tmp_path):
     finally:
         stop.set()
         th.join(5)
+    return report, killed
+
+
+def test_worker_killed_mid_build_still_completes(ray_cluster, tmp_path):
+    cfg = tiny(tmp_path, garment_types=["kimono", "skirt"], samples_per_type=3, mlflow_uri="off")
+    report, killed = _build_while_killing(cfg, "kimono", mid_drape_s=0.5)
     assert killed, "the test never saw a simulation worker to kill"
     assert report.status == "finished" and report.ok + report.failed == 6
     assert "worker_lost" not in report.reasons, "one kill is absorbed by the task's retries"
@@ -337,35 +351,9 @@ def test_a_sample_past_its_hard_timeout_is_cancelled_and_recorded(ray_cluster, t
 
 
 def test_a_sample_whose_worker_keeps_dying_is_failed_with_worker_lost(ray_cluster, tmp_path):
-    import psutil
-
-    from workflows.build_dataset import run_build
-
     # no retries: the one kill is final for its sample
     cfg = tiny(tmp_path, garment_types=["skirt"], samples_per_type=2, mlflow_uri="off", max_task_retries=0)
-    killed: list[int] = []
-    stop = threading.Event()
-
-    def killer():
-        _wait_started(cfg.store, "skirt", stop)  # this build's task runs (not a worker of an earlier test)
-        while not stop.is_set() and not killed:
-            for p in psutil.process_iter(["pid", "cmdline"]):
-                if " ".join(p.info["cmdline"] or []).startswith("ray::simulate_sample"):
-                    try:
-                        p.kill()
-                        killed.append(p.info["pid"])
-                    except psutil.NoSuchProcess:
-                        continue
-                    break
-            time.sleep(0.02)
-
-    th = threading.Thread(target=killer, daemon=True)
-    th.start()
-    try:
-        report = run_build(cfg, tty=False)
-    finally:
-        stop.set()
-        th.join(5)
+    report, killed = _build_while_killing(cfg, "skirt", mid_drape_s=0.0)
     assert killed
     assert report.status == "finished" and report.reasons.get("worker_lost", 0) >= 1
     statuses = assert_consistent(cfg.store)
