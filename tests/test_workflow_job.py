@@ -74,14 +74,20 @@ def head():
     shutil.rmtree(tmp, ignore_errors=True)
 
 
-def test_ray_job_submit_runs_the_build(head, tmp_path):
-    url, env = head
+def _job_config(tmp_path: Path, samples: int, **extra) -> Path:
+    """A cheap skirt-only build config for jobs, written as JSON."""
     cfg = tmp_path / "job.json"
     cfg.write_text(json.dumps({
-        "garment_types": ["skirt"], "samples_per_type": 2, "resolution": "coarse", "sketches_per_drape": 1,
+        "garment_types": ["skirt"], "samples_per_type": samples, "resolution": "coarse", "sketches_per_drape": 1,
         "time_budget_s": 10, "retry_gentler": False, "drape": {"substeps": 4, "min_frames": 8, "max_frames": 20},
-        "progress_interval_s": 2, "store": "relative.zarr",
+        "progress_interval_s": 2, **extra,
     }))
+    return cfg
+
+
+def test_ray_job_submit_runs_the_build(head, tmp_path):
+    url, env = head
+    cfg = _job_config(tmp_path, 2, store="relative.zarr")
     store = tmp_path / "job.zarr"
     r = subprocess.run(
         [str(BIN / "ray"), "job", "submit", "--address", url, "--working-dir", str(REPO), "--",
@@ -116,12 +122,7 @@ def _consistent(store: Path) -> np.ndarray:
 
 def test_ray_job_stop_leaves_a_consistent_store_and_resubmit_continues(head, tmp_path):
     url, env = head
-    cfg = tmp_path / "job.json"
-    cfg.write_text(json.dumps({
-        "garment_types": ["skirt"], "samples_per_type": 16, "resolution": "coarse", "sketches_per_drape": 1,
-        "time_budget_s": 10, "retry_gentler": False, "drape": {"substeps": 4, "min_frames": 8, "max_frames": 20},
-        "progress_interval_s": 2, "mlflow_uri": "off",
-    }))
+    cfg = _job_config(tmp_path, 16, mlflow_uri="off")
     store = tmp_path / "stop.zarr"
     ray_bin = str(BIN / "ray")
 
