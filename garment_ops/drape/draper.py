@@ -26,7 +26,7 @@ from garment_ops.errors import MeshError
 
 from . import quality as _quality
 from .builder import build_model
-from .placement import place, push_outside, sew, weld_all, weld_output
+from .placement import place, push_outside, sew, support_vertices, weld_all, weld_output
 from .result import DrapeResult, Quality, Tolerances
 from .stiffness import style3d_stiffness
 
@@ -83,6 +83,22 @@ class DrapeSettings:
     """Sewing ends (and the seams are welded) when every spring-sewn gap is below this..."""
     sew_max_frames: int = 40
     """... or after this many frames."""
+    drape_stretch: float | None = 10.0
+    """Stretch stiffness of the soft drape phase, N/m (None: no such phase).
+
+    Style3D's fixed system matrix holds slack cloth in its placed shape: it
+    resists out-of-plane motion as if it were stretching, by a factor that
+    grows with the membrane stiffness, so a flared hem that must buckle into
+    folds to fall stays a rigid cone (a hanging 1 m trapezoid of 950 N/m cloth
+    did not move in 2 s at 300 Hz and drooped 4 cm at 2400 Hz). So the cloth
+    first falls for :attr:`drape_frames` frames with its stretch and shear
+    scaled down to this stiffness (bend unchanged: the folds form under the
+    real bending rigidity) while the vertices it hangs from are held
+    (:func:`~garment_ops.drape.placement.support_vertices`), then settles
+    with the real material, unpinned, until static. The end state is an
+    equilibrium of the real material; the soft phase is only the path to it."""
+    drape_frames: int = 30
+    """Frames of the soft drape phase."""
 
     def gentler(self) -> "DrapeSettings":
         """The retry setting: half the time step, two more iterations, longer budget."""
@@ -245,8 +261,11 @@ class Draper:
             wp.array(kd.astype(np.float32), dtype=float, device="cpu"),
         )
 
-    def _build(self, sewn, x0, cv, cf, material, s: DrapeSettings, garment_type: str = "skirt"):
-        """Model, solver, collision pipeline and contacts of one phase."""
+    def _build(self, sewn, x0, cv, cf, material, s: DrapeSettings, garment_type: str = "skirt", pinned=None):
+        """Model, solver, collision pipeline and contacts of one phase.
+
+        ``pinned``: optional (nw,) bool, vertices held where they are (mass 0:
+        Style3D leaves zero-mass particles inactive)."""
         import newton
         from newton.solvers import SolverStyle3D
 
@@ -255,6 +274,10 @@ class Draper:
             particle_radius=s.particle_radius_m, contact_ke=s.contact_ke, contact_kd=s.contact_kd,
             contact_mu=s.contact_mu,
         )
+        if pinned is not None and np.any(pinned):
+            mass = model.particle_mass.numpy()
+            mass[np.asarray(pinned, bool)] = 0.0
+            model.particle_mass.assign(mass)
         with contextlib.redirect_stdout(io.StringIO()):  # "precompute() took ..."
             solver = SolverStyle3D(model, config=SolverStyle3D.Config(iterations=s.iterations, linear_iterations=s.linear_iterations))
         self_collision = s.self_collision if s.self_collision is not None else garment_type != "skirt"
@@ -353,7 +376,28 @@ class Draper:
                 state = [model.state(), model.state()]
                 control = model.control()
 
-        # phase 2: settle until static (low speed and the shape stopped changing)
+        # phase 2: fall as soft cloth hanging from its supports (see DrapeSettings.drape_stretch)
+        soft = _soft_material(sample.material, s.drape_stretch)
+        if soft is not None and s.drape_frames > 0 and not exploded and not timed_out:
+            x_now = state[0].particle_q.numpy().astype(np.float64)
+            pins = support_vertices(sample, sewn)
+            try:
+                model, solver, pipe, contacts = self._build(sewn, x_now, cv, cf, soft, s, sample.garment_type, pinned=pins)
+            except (ValueError, RuntimeError, IndexError) as exc:
+                return fail_build(exc)
+            state = [model.state(), model.state()]
+            control = model.control()
+            run(s.drape_frames, lambda q, st: False)
+            if not exploded and not timed_out:
+                x_now = state[0].particle_q.numpy().astype(np.float64)
+                try:
+                    model, solver, pipe, contacts = self._build(sewn, x_now, cv, cf, sample.material, s, sample.garment_type)
+                except (ValueError, RuntimeError, IndexError) as exc:
+                    return fail_build(exc)
+                state = [model.state(), model.state()]
+                control = model.control()
+
+        # phase 3: settle with the real material until static (low speed and the shape stopped changing)
         window: list = [state[0].particle_q.numpy().astype(np.float64)]
         start = frames
 
@@ -404,6 +448,16 @@ class Draper:
             settings=dataclasses.asdict(s),
             raw_verts=q[sewn.weld].astype(np.float32),
         )
+
+
+def _soft_material(material, stretch: float | None):
+    """The material of the soft drape phase: stretch (and shear, in the same
+    proportion) lowered to ``stretch`` N/m; None when there is no such phase
+    (``stretch`` None or not below the material's own)."""
+    if stretch is None or float(material.stretch) <= stretch:
+        return None
+    f = stretch / float(material.stretch)
+    return replace(material, stretch=float(stretch), shear=float(material.shear) * f)
 
 
 def _tiny_scene():

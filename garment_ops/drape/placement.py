@@ -600,3 +600,27 @@ def weld_all(sewn: SewnMesh) -> SewnMesh:
         out_weld=weld,
         spring_stitch=(),
     )
+
+
+SUPPORT_STITCHES = ("shoulder_left", "shoulder_right")
+"""Stitches a garment without a waistband hangs from (shirt, kimono)."""
+
+
+def support_vertices(sample, sewn: SewnMesh) -> np.ndarray:
+    """(nw,) bool: the simulation vertices a garment hangs from, held in place
+    during the soft drape phase (:class:`~garment_ops.drape.draper.DrapeSettings`).
+
+    A skirt hangs from its waistband (every vertex of a panel with role
+    ``band``); shirts and kimonos from their shoulder seams. A pattern with
+    neither gets no support (the phase then runs unpinned)."""
+    mask = np.zeros(sewn.n_sim, bool)
+    vp = np.asarray(sample.mesh.vertex_panel)
+    band = [i for i, p in enumerate(sample.panels) if getattr(p, "role", "") == "band"]
+    if band:
+        mask[sewn.weld[np.isin(vp, band)]] = True
+        return mask
+    for st in sample.stitches:
+        if st.name in SUPPORT_STITCHES:
+            mask[sewn.weld[np.asarray(st.a)]] = True
+            mask[sewn.weld[np.asarray(st.b)]] = True
+    return mask
