@@ -111,40 +111,54 @@ def test_same_input_same_vertices(draper, bodies):
     assert first.frames == again.frames
 
 
-def _hem_roughness(sample, verts) -> float:
-    """Turning of the hem in the horizontal plane: sum over hem vertices of
-    |angle change| of the radial profile r(theta) around the garment axis,
-    normalised; more folds -> a larger value."""
-    z = verts[:, 2]
-    hem = np.flatnonzero(z <= z.min() + 0.03)
-    c = verts[hem, :2].mean(axis=0)
+def hem_profile(verts: np.ndarray, resolution: str = "default", bins: int = 72) -> np.ndarray:
+    """Radius (bins,) metres of a skirt's hem around the vertical axis through
+    the waistband centre, by angle: the hem vertices (the panels' ``hem`` edges
+    in the template) binned by azimuth, the outermost one per bin."""
+    from garment_ops.patterns import template
+
+    tpl = template("skirt", resolution)
+    hem = np.concatenate([tpl.edge_ids(p, "hem") for p in ("skirt_front", "skirt_back")])
+    band = np.concatenate([tpl.edge_ids(p, "band_top") for p in ("band_front", "band_back")])
+    c = verts[band, :2].mean(axis=0)
     d = verts[hem, :2] - c
     theta = np.arctan2(d[:, 1], d[:, 0])
     r = np.linalg.norm(d, axis=1)
-    order = np.argsort(theta)
-    r = r[order]
-    # second difference of the radius around the loop = local curvature of the hem
-    dd = np.roll(r, -1) - 2 * r + np.roll(r, 1)
-    return float(np.abs(dd).sum() / r.mean())
+    k = np.minimum(((theta + np.pi) / (2 * np.pi) * bins).astype(int), bins - 1)
+    prof = np.full(bins, np.nan)
+    np.fmax.at(prof, k, r)
+    ok = np.isfinite(prof)
+    idx = np.arange(bins)
+    return np.interp(idx, idx[ok], prof[ok], period=bins)
 
 
-@pytest.mark.xfail(
-    reason="measured: bend 1e-6 vs 5e-5 N*m changes the drape by < 5 mm (also at 2400 Hz); the cloth "
-    "keeps its placed cone/ripple because Style3D's membrane resists the hoop compression that "
-    "would buckle it into folds. Open: fold formation.",
-    strict=False,
-)
+def fold_count(profile: np.ndarray, window: int = 13) -> int:
+    """Folds round the hem: upward crossings of the radius through its moving
+    average (a fold is one outward and one inward swing)."""
+    pad = window // 2
+    smooth = np.convolve(np.r_[profile[-pad:], profile, profile[:pad]], np.ones(window) / window, "valid")
+    dev = profile - smooth
+    return int(np.sum((np.roll(dev, 1) < 0) & (dev >= 0)))
+
+
 def test_bend_stiffness_changes_folds(draper, bodies):
-    soft = Material(stretch=900.0, bend=1.0e-6, shear=100.0)
-    stiff = Material(stretch=900.0, bend=5.0e-5, shear=100.0)
-    s1, _, r1 = _drape(draper, bodies, "skirt", "mean", soft)
-    s2, _, r2 = _drape(draper, bodies, "skirt", "mean", stiff)
-    assert r1.ok and r2.ok
-    assert not np.array_equal(r1.verts, r2.verts)
-    # the soft fabric keeps a wavier hem (measured: about 1.8x the curvature at
-    # coarse resolution); the shapes themselves differ by millimetres only,
-    # because at 300 Hz Style3D damps the out-of-plane motion that folds need
-    assert _hem_roughness(s1, r1.verts) > 1.3 * _hem_roughness(s2, r2.verts)
+    """A stiff fabric (denim-like, 5e-5 N*m) stands further out from the legs and
+    falls in fewer, wider folds than a limp one (chiffon-like, 1e-6 N*m), as a
+    Cusick drape test of real fabrics shows. Default resolution: at coarse
+    resolution (5 cm edges) both bending lengths (0.9 and 3.2 cm) are below the
+    mesh spacing and the folds are set by the mesh. Measured: hem radius 0.158
+    vs 0.169 m and 5 vs 4 folds on the mean body, 0.147 vs 0.156 m and 6 vs 4
+    on another."""
+    body = bodies["mean"]
+    m = measure(body)
+    out = {}
+    for name, bend in (("limp", 1.0e-6), ("stiff", 5.0e-5)):
+        sample = make_sample("skirt", measurements=m, material=Material(stretch=900.0, bend=bend, shear=100.0))
+        r = draper.drape(sample, body)
+        assert r.ok, (name, r.reason)
+        out[name] = hem_profile(r.verts.astype(np.float64))
+    assert out["stiff"].mean() > out["limp"].mean() + 0.005, (out["stiff"].mean(), out["limp"].mean())
+    assert fold_count(out["stiff"]) < fold_count(out["limp"]), (fold_count(out["stiff"]), fold_count(out["limp"]))
 
 
 def test_out_of_range_material_is_a_clear_error(bodies):

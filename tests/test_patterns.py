@@ -150,6 +150,15 @@ def test_one_topology_per_type(gtype):
         assert np.abs(fractions(s) - f0).max() < 0.03
 
 
+def _closed_torso_z(sample, z_cm: float) -> float:
+    """Where the chest ease is checked: the chest line, or the armhole bottom when
+    a deep armhole cuts below it (above that, the sleeve covers the side of the
+    torso and the bodice alone is not a closed ring)."""
+    lows = [e.points[:, 1].min() for p in sample.pattern.panels if p.role == "torso"
+            for e in p.edges if e.name.startswith("armhole")]
+    return min([z_cm] + lows)
+
+
 @pytest.mark.parametrize("gtype", TYPES)
 @pytest.mark.parametrize("bkey", BODIES)
 def test_ease_over_real_body(gtype, bkey):
@@ -160,7 +169,7 @@ def test_ease_over_real_body(gtype, bkey):
     for label, values in parameter_sets(gtype, n_random=6, n_corners=6):
         s = make_sample(gtype, values, m, resolution="coarse")
         checked = 0
-        for level, z in (("chest", m.chest_z_cm), ("waist", m.waist_z_cm), ("hip", m.hip_z_cm)):
+        for level, z in (("chest", _closed_torso_z(s, m.chest_z_cm)), ("waist", m.waist_z_cm), ("hip", m.hip_z_cm)):
             g = s.girth_at(z)
             if g == 0.0:
                 continue  # the garment does not pass this level

@@ -69,6 +69,10 @@ class DrapeSettings:
     contact_gap_m: float = 0.012
     """Soft-contact detection distance added to the particle radius."""
     particle_radius_m: float = 0.004
+    collide_every_step: bool = True
+    """Body collision detection before every solver step, not once per frame
+    (measured: a kimono sleeve falling onto the arm moved more than the
+    1.6 cm contact margin within one frame and passed 3 cm into the elbow)."""
     self_collision: bool | None = None
     """Cloth self-collision: None = on for garments with sleeves (shirt, kimono:
     sleeve caps over the bodice start tangled without it), off for skirts (a
@@ -283,6 +287,8 @@ class Draper:
         self_collision = s.self_collision if s.self_collision is not None else garment_type != "skirt"
         if not self_collision:
             solver.collision.stiff_vf = solver.collision.stiff_ee = solver.collision.stiff_ef = 0.0
+        else:
+            solver.collision = _BroadPhasePerFrame(solver.collision)
         pipe = newton.CollisionPipeline(model, soft_contact_gap=s.contact_gap_m)
         return model, solver, pipe, pipe.contacts()
 
@@ -322,11 +328,15 @@ class Draper:
             nonlocal frames, exploded, timed_out
             s0, s1 = state
             for _ in range(n_frames):
+                if isinstance(solver.collision, _BroadPhasePerFrame):
+                    solver.collision.stale = True
                 pipe.collide(s0, contacts)
                 if springs is not None:
                     rest = np.maximum(0.0, springs_gap0 - s.sew_speed * frames / s.fps)
                     springs[1].assign(rest.astype(np.float32))
-                for _ in range(s.substeps):
+                for sub in range(s.substeps):
+                    if sub and s.collide_every_step:
+                        pipe.collide(s0, contacts)
                     s0.clear_forces()
                     if springs is not None:
                         wp.launch(seam_spring_kernel, dim=springs[0].shape[0],
@@ -448,6 +458,26 @@ class Draper:
             settings=dataclasses.asdict(s),
             raw_verts=q[sewn.weld].astype(np.float32),
         )
+
+
+class _BroadPhasePerFrame:
+    """Style3D's self-collision handler with its broad phase (BVH refit and
+    candidate queries, ~45 % of a step on a 2.4k-vertex shirt) run once per
+    frame instead of every solver step; narrow phase and forces still every
+    iteration. ``SolverStyle3D.collision`` is the solver's documented
+    replaceable handler; this delegates everything else to it."""
+
+    def __init__(self, inner):
+        self._inner = inner
+        self.stale = True
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)
+
+    def frame_begin(self, particle_q, particle_qd, dt):
+        if self.stale:
+            self._inner.frame_begin(particle_q, particle_qd, dt)
+            self.stale = False
 
 
 def _soft_material(material, stretch: float | None):

@@ -30,7 +30,7 @@ NECK_HALF_WIDTH = 0.22
 FRONT_NECK_DEPTH = 0.06
 BACK_NECK_DEPTH = 0.015
 """Neckline drops below the side neck point, x height."""
-SLEEVE_ANGLE_FRACTION = 0.6
+SLEEVE_ANGLE_FRACTION = 0.85
 """The sleeve's angle below the horizontal, as a fraction of the arm's."""
 
 

@@ -33,7 +33,7 @@ class ShirtParams:
     shoulder_width: float = param(0.92, 1.2, "x shoulder", "shoulder seam end to end, over the body's shoulder width")
     neck_width: float = param(0.32, 0.55, "x shoulder", "neckline width over the body's shoulder width")
     neck_depth: float = param(0.02, 0.08, "x height", "front neckline drop below the side neck point")
-    armhole_depth: float = param(0.09, 0.14, "x height", "shoulder point to the bottom of the armhole")
+    armhole_depth: float = param(0.11, 0.16, "x height", "shoulder point to the bottom of the armhole")
     sleeve_length: float = param(0.15, 1.0, "x arm", "sleeve length along the arm from the shoulder point")
     sleeve_taper: float = param(0.6, 1.15, "ratio", "cuff width over sleeve width at the armhole")
 
@@ -78,8 +78,11 @@ def build(p: ShirtParams, m: Measurements) -> Pattern:
     # the shoulder line slopes from the side neck point through the shoulder point
     acro = m.shoulder_width_cm / 2.0
     zs = zn - (zn - m.shoulder_z_cm) * (sx - nx) / max(acro - nx, 1.0)
-    # the armhole ends below the armpit, but never below the chest line
-    uz = max(min(m.shoulder_z_cm - p.armhole_depth * H, m.armpit_z_cm - 1.5), m.chest_z_cm + 0.5)
+    # the armhole ends below the armpit (at least 1.5 cm; the armpit is only ~14 cm
+    # below the shoulder point in the A-pose, and smaller armholes held the arm
+    # root in a ring stretched 20-40 % in the drape), and at most halfway from the
+    # chest line down to the waist
+    uz = max(min(m.shoulder_z_cm - p.armhole_depth * H, m.armpit_z_cm - 1.5), 0.5 * (m.chest_z_cm + m.waist_z_cm))
 
     # side seam from the underarm down to the hem, never tighter than the body + MIN_EASE
     wh = p.hem_width * wc
