@@ -30,7 +30,7 @@ NECK_HALF_WIDTH = 0.22
 FRONT_NECK_DEPTH = 0.06
 BACK_NECK_DEPTH = 0.015
 """Neckline drops below the side neck point, x height."""
-SLEEVE_ANGLE_FRACTION = 0.85
+SLEEVE_ANGLE_FRACTION = 0.75
 """The sleeve's angle below the horizontal, as a fraction of the arm's."""
 
 
@@ -40,7 +40,7 @@ class KimonoParams:
 
     length: float = param(0.35, 0.55, "x height", "side neck point to hem")
     width_ease: float = param(0.10, 0.40, "x hip", "body girth over the body's largest torso girth")
-    sleeve_length: float = param(0.2, 0.9, "x arm", "underarm seam from the side seam to the cuff")
+    sleeve_length: float = param(0.2, 0.75, "x arm", "underarm seam from the side seam to the cuff")
     sleeve_depth: float = param(0.10, 0.17, "x height", "sleeve width square to the arm")
 
 
