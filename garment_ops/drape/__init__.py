@@ -26,24 +26,35 @@ The method (builder -> model -> states -> solver):
 3. **Build** (:func:`builder.build_model`): ``style3d.add_cloth_mesh`` with the
    material's stiffness (:mod:`.stiffness`), the body's collision proxy as a
    static mesh shape, soft contacts.
-4. **Settle** (:class:`Draper`): gravity from the start; 60 frames/s, 5 solver
-   steps per frame (300 Hz), 3 non-linear and 10 PCG iterations; collision
-   detection once per frame; cloth self-collision for shirts and kimonos. The
-   drape is static when the mean speed is below 2 cm/s *and* no vertex moved
-   more than 4 mm over the last 6 frames (0.1 s). Budget 90 s per attempt; a
-   failed attempt is retried once with half the time step, one more iteration
-   and self-collision on.
+4. **Fall soft, then settle** (:class:`Draper`): 60 frames/s, 5 solver steps
+   per frame (300 Hz), 3 non-linear and 10 PCG iterations; body collision
+   detection before every step; cloth self-collision for shirts and kimonos
+   (its broad phase once per frame). First 30 frames (0.5 s) with stretch and
+   shear scaled down to 10 N/m while the vertices the garment hangs from (a
+   skirt's waistband, the shoulder seams) are held: Style3D's fixed system
+   matrix resists out-of-plane motion in proportion to the membrane stiffness,
+   and with the real 300-3000 N/m a flared hem that has to buckle into folds
+   stays a rigid cone (a hanging trapezoid of 950 N/m cloth did not move in
+   2 s at 300 Hz, drooped 4 cm at 2400 Hz, and fell 19 cm in 0.3 s at 10 N/m).
+   Then the real material, nothing held, until static: mean speed below
+   2 cm/s *and* no vertex moved more than 4 mm over the last 6 frames (0.1 s).
+   The end state is an equilibrium of the real material; the soft phase is the
+   path to it. Budget 90 s per attempt; a failed attempt is retried once with
+   half the time step, one more iteration and self-collision on.
 5. **Measure** (:mod:`.quality`) against the full-resolution body, and classify
    (reason codes in :data:`REASONS`, thresholds in :class:`Tolerances`).
 
 Material (see :mod:`.stiffness`): ``tri_aniso_ke = (stretch, stretch, shear)``
 N/m, ``edge_aniso_ke = bend / 3.2`` per direction, areal density 0.15 kg/m^2.
+Bending shows at default resolution: a denim-like 5e-5 N*m skirt stands about
+1 cm further out and falls in fewer folds than a chiffon-like 1e-6 N*m one. At
+coarse resolution (5 cm edges) both bending lengths are below the mesh spacing
+and the folds are the mesh's.
 
-Known limits (measured): the drape keeps much of its placed shape. Style3D's
-fixed system matrix damps out-of-plane motion and its membrane resists the
-compression that would buckle a flared hem into folds, so bending stiffness
-changes a skirt by millimetres only (also at 2400 Hz), and halving the step
-changes the end shape by 1-2 cm on average.
+Known limits (measured): the strain tolerance fails a few shirts and kimonos
+whose sleeve or armhole rings sit tight round the arm root or catch the hand
+(p99 edge strain 0.2-0.27 in rings of two edges' width); the folds below the
+mesh spacing of coarse drapes are not resolved.
 """
 
 from .draper import Draper, DrapeSettings
