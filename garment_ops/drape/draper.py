@@ -74,9 +74,10 @@ class DrapeSettings:
     (measured: a kimono sleeve falling onto the arm moved more than the
     1.6 cm contact margin within one frame and passed 3 cm into the elbow)."""
     self_collision: bool | None = None
-    """Cloth self-collision: None = on for garments with sleeves (shirt, kimono:
-    sleeve caps over the bodice start tangled without it), off for skirts (a
-    third of the cost; the drape's self-intersections are still measured)."""
+    """Cloth self-collision; None = on for every garment type. Sleeves over the
+    bodice start tangled without it, and flared skirts falling as soft cloth
+    fold onto themselves (3 of 8 random skirts failed self_intersection
+    without it). Costs ~40 % of a step with its broad phase once per frame."""
     sew_stiffness: float = 0.25
     """Sewing springs: stiffness as a fraction of the explicit limit m / dt^2 of the lighter copy."""
     sew_damping: float = 0.5
@@ -265,11 +266,8 @@ class Draper:
             wp.array(kd.astype(np.float32), dtype=float, device="cpu"),
         )
 
-    def _build(self, sewn, x0, cv, cf, material, s: DrapeSettings, garment_type: str = "skirt", pinned=None):
-        """Model, solver, collision pipeline and contacts of one phase.
-
-        ``pinned``: optional (nw,) bool, vertices held where they are (mass 0:
-        Style3D leaves zero-mass particles inactive)."""
+    def _build(self, sewn, x0, cv, cf, material, s: DrapeSettings, garment_type: str = "skirt"):
+        """Model, solver, collision pipeline and contacts of one phase."""
         import newton
         from newton.solvers import SolverStyle3D
 
@@ -278,13 +276,9 @@ class Draper:
             particle_radius=s.particle_radius_m, contact_ke=s.contact_ke, contact_kd=s.contact_kd,
             contact_mu=s.contact_mu,
         )
-        if pinned is not None and np.any(pinned):
-            mass = model.particle_mass.numpy()
-            mass[np.asarray(pinned, bool)] = 0.0
-            model.particle_mass.assign(mass)
         with contextlib.redirect_stdout(io.StringIO()):  # "precompute() took ..."
             solver = SolverStyle3D(model, config=SolverStyle3D.Config(iterations=s.iterations, linear_iterations=s.linear_iterations))
-        self_collision = s.self_collision if s.self_collision is not None else garment_type != "skirt"
+        self_collision = s.self_collision if s.self_collision is not None else True
         if not self_collision:
             solver.collision.stiff_vf = solver.collision.stiff_ee = solver.collision.stiff_ef = 0.0
         else:
@@ -296,7 +290,7 @@ class Draper:
         """One drape: place, (sew with springs, weld,) settle, measure."""
         import warp as wp
 
-        from .kernels import seam_spring_kernel
+        from .kernels import hold_kernel, seam_spring_kernel
 
         t0 = time.perf_counter()
         tfaces = np.asarray(sample.mesh.faces, np.int32)
@@ -317,6 +311,7 @@ class Draper:
         except (ValueError, RuntimeError, IndexError) as exc:
             return fail_build(exc)
         springs = self._springs(model, sewn, s, dt, x0)
+        held = None  # (ids, positions): vertices put back after every step (soft phase)
         frames = 0
         exploded = timed_out = settled = False
         seam_gap = 0.0
@@ -343,6 +338,9 @@ class Draper:
                                   inputs=[s0.particle_q, s0.particle_qd, *springs], outputs=[s0.particle_f], device="cpu")
                     solver.step(s0, s1, control, contacts, dt)
                     s0, s1 = s1, s0
+                    if held is not None:
+                        wp.launch(hold_kernel, dim=held[0].shape[0], inputs=[held[0], held[1]],
+                                  outputs=[s0.particle_q, s0.particle_qd], device="cpu")
                 frames += 1
                 q = s0.particle_q.numpy().astype(np.float64)
                 if not np.all(np.isfinite(q)) or np.ptp(q, axis=0).max() > tol.explode_extent_m:
@@ -390,14 +388,20 @@ class Draper:
         soft = _soft_material(sample.material, s.drape_stretch)
         if soft is not None and s.drape_frames > 0 and not exploded and not timed_out:
             x_now = state[0].particle_q.numpy().astype(np.float64)
-            pins = support_vertices(sample, sewn)
+            pins = np.flatnonzero(support_vertices(sample, sewn))
             try:
-                model, solver, pipe, contacts = self._build(sewn, x_now, cv, cf, soft, s, sample.garment_type, pinned=pins)
+                model, solver, pipe, contacts = self._build(sewn, x_now, cv, cf, soft, s, sample.garment_type)
             except (ValueError, RuntimeError, IndexError) as exc:
                 return fail_build(exc)
             state = [model.state(), model.state()]
             control = model.control()
+            if len(pins):
+                # held by putting them back after every step (zero-mass pins made
+                # Style3D's self-collision explode where they touch other cloth)
+                held = (wp.array(pins.astype(np.int32), dtype=int, device="cpu"),
+                        wp.array(x_now[pins].astype(np.float32), dtype=wp.vec3, device="cpu"))
             run(s.drape_frames, lambda q, st: False)
+            held = None
             if not exploded and not timed_out:
                 x_now = state[0].particle_q.numpy().astype(np.float64)
                 try:

@@ -130,3 +130,16 @@ def push_outside_kernel(
             n = wp.mesh_eval_face_normal(mesh, q.face)
             sd = q.sign * dist
             out[tid] = p + n * (clearance - sd)
+
+
+@wp.kernel
+def hold_kernel(
+    ids: wp.array[int],
+    pos: wp.array[wp.vec3],
+    particle_q: wp.array[wp.vec3],
+    particle_qd: wp.array[wp.vec3],
+):
+    """Put held vertices ``ids`` back at ``pos`` (metres) with zero velocity."""
+    i = wp.tid()
+    particle_q[ids[i]] = pos[i]
+    particle_qd[ids[i]] = wp.vec3(0.0, 0.0, 0.0)

@@ -35,7 +35,7 @@ class ShirtParams:
     neck_depth: float = param(0.02, 0.08, "x height", "front neckline drop below the side neck point")
     armhole_depth: float = param(0.11, 0.16, "x height", "shoulder point to the bottom of the armhole")
     sleeve_length: float = param(0.15, 1.0, "x arm", "sleeve length along the arm from the shoulder point")
-    sleeve_taper: float = param(0.6, 1.15, "ratio", "cuff width over sleeve width at the armhole")
+    sleeve_taper: float = param(0.6, 1.15, "ratio", "cuff width over sleeve width at the armhole, for a full-length sleeve")
 
 
 BACK_NECK_DEPTH = 0.012
@@ -118,7 +118,11 @@ def build(p: ShirtParams, m: Measurements) -> Pattern:
     w0 = min(max(0.85 * cap_len, w_need), 0.95 * cap_len)
     c = 0.25 * w0
     top_len = max(p.sleeve_length * m.arm_length_cm, c + 4.0)
-    w1 = max(p.sleeve_taper * w0, arm_girth(m, top_len) * (1.0 + SLEEVE_EASE_MIN) / 2.0)
+    # the taper is that of a full-length sleeve; a shorter one is the same block cut
+    # off, so it tapers in proportion (a short sleeve with a full taper squeezed the
+    # thick top of the arm: edge strain 0.26 at the cuff in the drape)
+    taper = 1.0 - (1.0 - p.sleeve_taper) * min(1.0, top_len / m.arm_length_cm)
+    w1 = max(taper * w0, arm_girth(m, top_len) * (1.0 + SLEEVE_EASE_MIN) / 2.0)
     cap, under, cuff, top = _sleeve_half(w0, c, cap_len, top_len, w1)
     d, n = arm_frame(m)
     origin = np.array([sx, zs])
