@@ -161,6 +161,49 @@ def test_bend_stiffness_changes_folds(draper, bodies):
     assert fold_count(out["stiff"]) < fold_count(out["limp"]), (fold_count(out["stiff"]), fold_count(out["limp"]))
 
 
+def test_flared_hem_falls_into_folds(draper, bodies):
+    """Slack cloth drapes: a wide flared skirt is placed as a cone with its hem
+    about 0.55 m from the body's axis; hanging, the hem must fall in towards the
+    legs in folds. (Settled with the real 950 N/m stiffness from the start, the
+    hem stayed at 0.55 m: Style3D's fixed matrix held it as a rigid cone.)"""
+    import dataclasses
+
+    from garment_ops.drape.placement import place, sew
+    from garment_ops.patterns import GARMENTS
+
+    body = bodies["mean"]
+    params = dataclasses.replace(GARMENTS["skirt"].params_cls(), flare=2.2, flare_curve=0.0, length=0.3)
+    sample = make_sample("skirt", params, measurements=measure(body), resolution="coarse")
+    placed, _ = place(sample, sew(sample), np.asarray(body.verts, np.float64))
+    placed = placed[sew(sample).weld]
+    r = draper.drape(sample, body)
+    assert r.ok, r.reason
+    before = hem_profile(placed, "coarse")
+    after = hem_profile(r.verts.astype(np.float64), "coarse")
+    assert after.mean() < 0.7 * before.mean(), (after.mean(), before.mean())
+    assert fold_count(after) >= 3
+
+
+def test_support_vertices():
+    """The vertices held during the soft phase: a skirt's waistband, the shoulder
+    seams of shirts and kimonos, nothing else."""
+    from garment_ops.drape.placement import sew, support_vertices
+
+    for gtype in ("skirt", "shirt", "kimono"):
+        sample = make_sample(gtype, resolution="coarse")
+        sewn = sew(sample)
+        held = support_vertices(sample, sewn)
+        assert held.shape == (sewn.n_sim,) and 0 < held.sum() < 0.2 * sewn.n_sim
+        ids = np.flatnonzero(np.isin(sewn.weld, np.flatnonzero(held)))
+        if gtype == "skirt":
+            roles = {sample.panels[i].role for i in np.unique(sample.mesh.vertex_panel[ids])}
+            assert roles == {"band"}
+        else:
+            z = sample.mesh.rest_cm[ids, 1]
+            # shoulder seams sit at the top of the pattern, above the armholes
+            assert z.min() > np.percentile(sample.mesh.rest_cm[:, 1], 80)
+
+
 def test_out_of_range_material_is_a_clear_error(bodies):
     with pytest.raises(ParameterError, match="stretch"):
         make_sample("skirt", measurements=measure(bodies["mean"]), material={"stretch": 1e7}, resolution="coarse")

@@ -23,7 +23,7 @@ from garment_ops.body.measurements import Measurements
 
 from .core import Interface, Pattern, Stitch, bezier, line, symmetric_panel
 from .params import param
-from .sizing import arm_angle_deg
+from .sizing import arm_angle_deg, arm_frame
 
 NECK_HALF_WIDTH = 0.22
 """Half the neckline width, x shoulder width."""
@@ -31,6 +31,8 @@ FRONT_NECK_DEPTH = 0.06
 BACK_NECK_DEPTH = 0.015
 """Neckline drops below the side neck point, x height."""
 SLEEVE_ANGLE_FRACTION = 0.75
+WRIST_CLEARANCE_CM = 4.0
+"""Least distance along the arm from the cuff to the wrist joint."""
 """The sleeve's angle below the horizontal, as a fraction of the arm's."""
 
 
@@ -59,7 +61,14 @@ def build(p: KimonoParams, m: Measurements) -> Pattern:
     top_at_side = shoulder[1] - (wb - shoulder[0]) * np.tan(a)
     depth = max(p.sleeve_depth * H, (top_at_side - (m.armpit_z_cm - 3.0)) * np.cos(a))
     under = np.array([wb, top_at_side - depth / np.cos(a)])
-    cuff_bot = under + p.sleeve_length * m.arm_length_cm * d
+    # the cuff ends at least 4 cm before the wrist joint, measured along the arm:
+    # a sleeve reaching over the hand caught on it and stretched 20-50 % in the drape
+    arm_d, _ = arm_frame(m)
+    joint = np.array([m.shoulder_joint_cm[0], m.shoulder_joint_cm[2]])
+    mid0 = under + 0.5 * depth * n  # the cuff's midpoint for a zero-length sleeve
+    room = m.arm_length_cm - WRIST_CLEARANCE_CM - float((mid0 - joint) @ arm_d)
+    length = min(p.sleeve_length * m.arm_length_cm, max(room / max(float(d @ arm_d), 0.5), 2.0))
+    cuff_bot = under + length * d
     cuff_top = cuff_bot + depth * n
 
     def neck(dep: float) -> np.ndarray:
