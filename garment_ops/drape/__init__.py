@@ -27,11 +27,11 @@ The method (builder -> model -> states -> solver):
    material's stiffness (:mod:`.stiffness`), the body's collision proxy as a
    static mesh shape, soft contacts.
 4. **Fall soft, then settle** (:class:`Draper`): 60 frames/s, 5 solver steps
-   per frame (300 Hz), 3 non-linear and 10 PCG iterations; body collision
-   detection before every step; cloth self-collision for shirts and kimonos
-   (its broad phase once per frame). First 30 frames (0.5 s) with stretch and
-   shear scaled down to 10 N/m while the vertices the garment hangs from (a
-   skirt's waistband, the shoulder seams) are held: Style3D's fixed system
+   per frame (300 Hz), 3 non-linear and 5 PCG iterations; body collision
+   detection before every step; cloth self-collision (its broad phase once per
+   frame). First 30 frames (0.5 s) with stretch and shear scaled down to
+   10 N/m while the vertices the garment hangs from (a skirt's waistband, the
+   shoulder seams) are held (put back after every step): Style3D's fixed system
    matrix resists out-of-plane motion in proportion to the membrane stiffness,
    and with the real 300-3000 N/m a flared hem that has to buckle into folds
    stays a rigid cone (a hanging trapezoid of 950 N/m cloth did not move in
@@ -51,10 +51,12 @@ Bending shows at default resolution: a denim-like 5e-5 N*m skirt stands about
 coarse resolution (5 cm edges) both bending lengths are below the mesh spacing
 and the folds are the mesh's.
 
-Known limits (measured): the strain tolerance fails a few shirts and kimonos
-whose sleeve or armhole rings sit tight round the arm root or catch the hand
-(p99 edge strain 0.2-0.27 in rings of two edges' width); the folds below the
-mesh spacing of coarse drapes are not resolved.
+Fit rules learnt from failed drapes (in the patterns): shirt armholes may end
+below the chest line, short sleeves taper in proportion to their length, kimono
+sleeves run at 0.75 of the arm's angle and end 4 cm before the wrist; tight
+rings round the arm root or a sleeve caught on the hand had stretched the cloth
+by 20-50 %. Known limits: folds below the mesh spacing of coarse drapes are not
+resolved; a drape that fails once costs its retry (30-75 s).
 """
 
 from .draper import Draper, DrapeSettings

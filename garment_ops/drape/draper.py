@@ -47,8 +47,11 @@ class DrapeSettings:
     little early with less sag. The retry halves the step."""
     iterations: int = 3
     """Style3D non-linear iterations per step."""
-    linear_iterations: int = 10
-    """PCG iterations per non-linear iteration."""
+    linear_iterations: int = 5
+    """PCG iterations per non-linear iteration. On the CPU a step's cost is
+    mostly Warp's per-launch overhead, and PCG iterations are most of the
+    launches: 5 instead of 10 made default skirts ~27 % faster, all still ok,
+    the end shapes 1 cm apart on average (the time step changes them as much)."""
     min_frames: int = 12
     max_frames: int = 120
     settle_window: int = 6
