@@ -193,11 +193,12 @@ def test_support_vertices():
         sample = make_sample(gtype, resolution="coarse")
         sewn = sew(sample)
         held = support_vertices(sample, sewn)
-        assert held.shape == (sewn.n_sim,) and 0 < held.sum() < 0.2 * sewn.n_sim
+        assert held.shape == (sewn.n_sim,) and 0 < held.sum() < 0.35 * sewn.n_sim  # coarse band: 26 %
         ids = np.flatnonzero(np.isin(sewn.weld, np.flatnonzero(held)))
         if gtype == "skirt":
-            roles = {sample.panels[i].role for i in np.unique(sample.mesh.vertex_panel[ids])}
-            assert roles == {"band"}
+            band = [i for i, p in enumerate(sample.panels) if p.role == "band"]
+            band_ids = np.flatnonzero(np.isin(sample.mesh.vertex_panel, band))
+            assert np.array_equal(np.flatnonzero(held), np.unique(sewn.weld[band_ids]))
         else:
             z = sample.mesh.rest_cm[ids, 1]
             # shoulder seams sit at the top of the pattern, above the armholes

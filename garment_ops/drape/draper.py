@@ -269,7 +269,7 @@ class Draper:
             wp.array(kd.astype(np.float32), dtype=float, device="cpu"),
         )
 
-    def _build(self, sewn, x0, cv, cf, material, s: DrapeSettings, garment_type: str = "skirt"):
+    def _build(self, sewn, x0, cv, cf, material, s: DrapeSettings):
         """Model, solver, collision pipeline and contacts of one phase."""
         import newton
         from newton.solvers import SolverStyle3D
@@ -310,7 +310,7 @@ class Draper:
                                seconds=time.perf_counter() - t0, settings=dataclasses.asdict(s), message=str(exc))
 
         try:
-            model, solver, pipe, contacts = self._build(sewn, x0, cv, cf, sample.material, s, sample.garment_type)
+            model, solver, pipe, contacts = self._build(sewn, x0, cv, cf, sample.material, s)
         except (ValueError, RuntimeError, IndexError) as exc:
             return fail_build(exc)
         springs = self._springs(model, sewn, s, dt, x0)
@@ -379,7 +379,7 @@ class Draper:
                 np.add.at(xw, welded.weld, q[sewn.weld])
                 xw /= np.bincount(welded.weld, minlength=welded.n_sim)[:, None]
                 try:
-                    model, solver, pipe, contacts = self._build(welded, xw, cv, cf, sample.material, s, sample.garment_type)
+                    model, solver, pipe, contacts = self._build(welded, xw, cv, cf, sample.material, s)
                 except (ValueError, RuntimeError, IndexError) as exc:
                     return fail_build(exc)
                 sewn = welded
@@ -393,7 +393,7 @@ class Draper:
             x_now = state[0].particle_q.numpy().astype(np.float64)
             pins = np.flatnonzero(support_vertices(sample, sewn))
             try:
-                model, solver, pipe, contacts = self._build(sewn, x_now, cv, cf, soft, s, sample.garment_type)
+                model, solver, pipe, contacts = self._build(sewn, x_now, cv, cf, soft, s)
             except (ValueError, RuntimeError, IndexError) as exc:
                 return fail_build(exc)
             state = [model.state(), model.state()]
@@ -408,7 +408,7 @@ class Draper:
             if not exploded and not timed_out:
                 x_now = state[0].particle_q.numpy().astype(np.float64)
                 try:
-                    model, solver, pipe, contacts = self._build(sewn, x_now, cv, cf, sample.material, s, sample.garment_type)
+                    model, solver, pipe, contacts = self._build(sewn, x_now, cv, cf, sample.material, s)
                 except (ValueError, RuntimeError, IndexError) as exc:
                     return fail_build(exc)
                 state = [model.state(), model.state()]
