@@ -2,9 +2,11 @@
 
 builder -> model -> states -> solver: :func:`~garment_ops.drape.builder.build_model`
 builds a Newton model from the sewn, placed garment and the collision body; the
-loop steps SolverStyle3D and swaps two states until the cloth is static (low
-speed *and* a shape that stopped changing over a window of frames), the time
-budget runs out, or the frame limit is reached. A failed attempt is retried
+loop steps SolverStyle3D and swaps two states: first a soft drape phase (the
+cloth falls with lowered stretch while its supports are held, see
+:attr:`DrapeSettings.drape_stretch`), then the real material until the cloth
+is static (low speed *and* a shape that stopped changing over a window of
+frames), the time budget runs out, or the frame limit is reached. A failed attempt is retried
 once with a gentler setting (half the time step, more iterations).
 
 One :class:`Draper` per process (per core): Warp compiles and loads its kernels
@@ -76,8 +78,8 @@ class DrapeSettings:
     """Body collision detection before every solver step, not once per frame
     (measured: a kimono sleeve falling onto the arm moved more than the
     1.6 cm contact margin within one frame and passed 3 cm into the elbow)."""
-    self_collision: bool | None = None
-    """Cloth self-collision; None = on for every garment type. Sleeves over the
+    self_collision: bool = True
+    """Cloth self-collision, for every garment type. Sleeves over the
     bodice start tangled without it, and flared skirts falling as soft cloth
     fold onto themselves (3 of 8 random skirts failed self_intersection
     without it). Costs ~40 % of a step with its broad phase once per frame."""
@@ -281,8 +283,7 @@ class Draper:
         )
         with contextlib.redirect_stdout(io.StringIO()):  # "precompute() took ..."
             solver = SolverStyle3D(model, config=SolverStyle3D.Config(iterations=s.iterations, linear_iterations=s.linear_iterations))
-        self_collision = s.self_collision if s.self_collision is not None else True
-        if not self_collision:
+        if not s.self_collision:
             solver.collision.stiff_vf = solver.collision.stiff_ee = solver.collision.stiff_ef = 0.0
         else:
             solver.collision = _BroadPhasePerFrame(solver.collision)
