@@ -174,8 +174,9 @@ def test_flared_hem_falls_into_folds(draper, bodies):
     body = bodies["mean"]
     params = dataclasses.replace(GARMENTS["skirt"].params_cls(), flare=2.2, flare_curve=0.0, length=0.3)
     sample = make_sample("skirt", params, measurements=measure(body), resolution="coarse")
-    placed, _ = place(sample, sew(sample), np.asarray(body.verts, np.float64))
-    placed = placed[sew(sample).weld]
+    sewn = sew(sample)
+    placed, _ = place(sample, sewn, np.asarray(body.verts, np.float64))
+    placed = placed[sewn.weld]
     r = draper.drape(sample, body)
     assert r.ok, r.reason
     before = hem_profile(placed, "coarse")

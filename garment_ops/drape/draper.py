@@ -272,7 +272,8 @@ class Draper:
         )
 
     def _build(self, sewn, x0, cv, cf, material, s: DrapeSettings):
-        """Model, solver, collision pipeline and contacts of one phase."""
+        """Model, solver, collision pipeline, contacts, two fresh states and the
+        control of one phase."""
         import newton
         from newton.solvers import SolverStyle3D
 
@@ -288,7 +289,7 @@ class Draper:
         else:
             solver.collision = _BroadPhasePerFrame(solver.collision)
         pipe = newton.CollisionPipeline(model, soft_contact_gap=s.contact_gap_m)
-        return model, solver, pipe, pipe.contacts()
+        return model, solver, pipe, pipe.contacts(), [model.state(), model.state()], model.control()
 
     def _attempt(self, sample, body, s: DrapeSettings, verts, faces, cv, cf, sewn) -> DrapeResult:
         """One drape: place, (sew with springs, weld,) settle, measure."""
@@ -311,7 +312,7 @@ class Draper:
                                seconds=time.perf_counter() - t0, settings=dataclasses.asdict(s), message=str(exc))
 
         try:
-            model, solver, pipe, contacts = self._build(sewn, x0, cv, cf, sample.material, s)
+            model, solver, pipe, contacts, state, control = self._build(sewn, x0, cv, cf, sample.material, s)
         except (ValueError, RuntimeError, IndexError) as exc:
             return fail_build(exc)
         springs = self._springs(model, sewn, s, dt, x0)
@@ -319,8 +320,6 @@ class Draper:
         frames = 0
         exploded = timed_out = settled = False
         seam_gap = 0.0
-        state = [model.state(), model.state()]
-        control = model.control()
 
         def run(n_frames, stop):
             """Step up to n_frames frames; stop(frame, q, qd) -> True ends early."""
@@ -380,13 +379,11 @@ class Draper:
                 np.add.at(xw, welded.weld, q[sewn.weld])
                 xw /= np.bincount(welded.weld, minlength=welded.n_sim)[:, None]
                 try:
-                    model, solver, pipe, contacts = self._build(welded, xw, cv, cf, sample.material, s)
+                    model, solver, pipe, contacts, state, control = self._build(welded, xw, cv, cf, sample.material, s)
                 except (ValueError, RuntimeError, IndexError) as exc:
                     return fail_build(exc)
                 sewn = welded
                 springs = None
-                state = [model.state(), model.state()]
-                control = model.control()
 
         # phase 2: fall as soft cloth hanging from its supports (see DrapeSettings.drape_stretch)
         soft = _soft_material(sample.material, s.drape_stretch)
@@ -394,11 +391,9 @@ class Draper:
             x_now = state[0].particle_q.numpy().astype(np.float64)
             pins = np.flatnonzero(support_vertices(sample, sewn))
             try:
-                model, solver, pipe, contacts = self._build(sewn, x_now, cv, cf, soft, s)
+                model, solver, pipe, contacts, state, control = self._build(sewn, x_now, cv, cf, soft, s)
             except (ValueError, RuntimeError, IndexError) as exc:
                 return fail_build(exc)
-            state = [model.state(), model.state()]
-            control = model.control()
             if len(pins):
                 # held by putting them back after every step (zero-mass pins made
                 # Style3D's self-collision explode where they touch other cloth)
@@ -409,11 +404,9 @@ class Draper:
             if not exploded and not timed_out:
                 x_now = state[0].particle_q.numpy().astype(np.float64)
                 try:
-                    model, solver, pipe, contacts = self._build(sewn, x_now, cv, cf, sample.material, s)
+                    model, solver, pipe, contacts, state, control = self._build(sewn, x_now, cv, cf, sample.material, s)
                 except (ValueError, RuntimeError, IndexError) as exc:
                     return fail_build(exc)
-                state = [model.state(), model.state()]
-                control = model.control()
 
         # phase 3: settle with the real material until static (low speed and the shape stopped changing)
         window: list = [state[0].particle_q.numpy().astype(np.float64)]

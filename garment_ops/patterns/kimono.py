@@ -31,9 +31,9 @@ FRONT_NECK_DEPTH = 0.06
 BACK_NECK_DEPTH = 0.015
 """Neckline drops below the side neck point, x height."""
 SLEEVE_ANGLE_FRACTION = 0.75
+"""The sleeve's angle below the horizontal, as a fraction of the arm's."""
 WRIST_CLEARANCE_CM = 4.0
 """Least distance along the arm from the cuff to the wrist joint."""
-"""The sleeve's angle below the horizontal, as a fraction of the arm's."""
 
 
 @dataclass(frozen=True)
