@@ -1,0 +1,596 @@
+"""The shared shape space of one garment type, top to bottom: config, normalisation,
+PCA, sketch features, the four mappings, the Siamese style metric, and the one model
+object that holds them all (Wang et al. 2018, sections 4 and 5).
+
+Three domains of one garment:
+
+- **S**, a sketch: (S, S) uint8 or float image, white = background. Its features are
+  ``hog`` (the fixed 6,084-d HOG of :mod:`garment_ops.sketch`, the analogue of the
+  paper's fixed DenseNet features) or ``cnn`` (a small CNN trained from scratch with
+  the joint loss).
+- **P = (G, material, B)**: garment parameters normalised to [0, 1] by their declared
+  ranges, material in log space by its ranges, betas by the body sampler's bound
+  (``(B + bound) / (2 bound)``). ``p = d_G + 3 + 10`` values in [0, 1].
+- **M**, the draped mesh: (V, 3) float32 metres in the template topology, compressed
+  by a PCA of the training drapes (``k <= 200`` coefficients) kept inside the model.
+
+Four mappings through a latent space L (K = 100), each a stack of *linear blocks*
+(Linear -> ReLU -> BatchNorm); the last layer of each mapping is a plain Linear (a
+ReLU there would clip negative PCA coefficients and latent codes). Block counts are the
+paper's: f_S2L 10, f_P2L 6, f_L2M 6, f_L2P 6, Siamese 6. Widths follow the paper except
+f_S2L, whose first six blocks are ``s2l_width`` wide instead of the feature width
+(6,084 x 6,084 layers would be 220 M parameters for a few hundred drapes).
+
+Pure torch + numpy: nothing here imports Ray or MLflow.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from garment_ops.errors import GarmentError
+
+FEATURES = ("hog", "cnn")
+MODEL_FORMAT = "garment-ops/shape-space"
+MODEL_FORMAT_VERSION = 1
+CNN_INPUT_PX = 112
+"""The CNN sees the sketch area-averaged to this side (lines stay visible, 4x cheaper)."""
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Sizes of the networks of one garment type's shared shape space."""
+
+    feature: str = "hog"
+    """Sketch features: "hog" (fixed 6,084-d HOG) or "cnn" (trained from scratch)."""
+    latent_dim: int = 100
+    """K, the dimension of the shared latent space L."""
+    n_pca: int = 200
+    """Mesh PCA coefficients kept (fewer when the training split is smaller)."""
+    s2l_width: int = 512
+    """Width of the first six blocks of f_S2L (the paper keeps its 2,208-d input width)."""
+    cnn_channels: tuple[int, ...] = (16, 32, 64, 96, 128)
+    """Channels of the five stride-2 convolutions of the ``cnn`` sketch encoder."""
+    dropout: float = 0.0
+    """Dropout after each hidden block (0: none, as in the paper)."""
+    style_dim: int = 100
+    """Dimension of the Siamese style embedding."""
+
+    def __post_init__(self) -> None:
+        if self.feature not in FEATURES:
+            raise GarmentError(f"feature must be one of {', '.join(FEATURES)}, got {self.feature!r}")
+        for name in ("latent_dim", "n_pca", "s2l_width", "style_dim"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not (1 <= v <= 8192):
+                raise GarmentError(f"{name} must be an integer in [1, 8192], got {v!r}")
+        ch = tuple(self.cnn_channels)
+        object.__setattr__(self, "cnn_channels", ch)
+        if len(ch) != 5 or any(isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 1024 for c in ch):
+            raise GarmentError(f"cnn_channels must be 5 integers in [1, 1024], got {list(ch)}")
+        if not (isinstance(self.dropout, (int, float)) and 0.0 <= float(self.dropout) < 1.0):
+            raise GarmentError(f"dropout must be in [0, 1), got {self.dropout!r}")
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["cnn_channels"] = list(self.cnn_channels)
+        return d
+
+
+# ---------------------------------------------------------------- normalisation of P
+
+
+@dataclass(frozen=True)
+class ParamSpace:
+    """How P = (G, material, B) maps to [0, 1]^p, from the store's group attributes."""
+
+    param_specs: tuple[dict, ...]
+    """Garment parameters: dicts with name, low, high, unit, log (the store's ``param_specs``)."""
+    material_specs: tuple[dict, ...]
+    beta_bound: float
+    n_betas: int = 10
+
+    @classmethod
+    def from_attrs(cls, attrs: dict) -> "ParamSpace":
+        return cls(tuple(dict(s) for s in attrs["param_specs"]), tuple(dict(s) for s in attrs["material_specs"]),
+                   float(attrs["beta_bound"]), len(attrs.get("beta_names", range(10))))
+
+    @property
+    def d_garment(self) -> int:
+        return len(self.param_specs)
+
+    @property
+    def dim(self) -> int:
+        return len(self.param_specs) + len(self.material_specs) + self.n_betas
+
+    @property
+    def names(self) -> list[str]:
+        return ([s["name"] for s in self.param_specs] + [f"material.{s['name']}" for s in self.material_specs]
+                + [f"b{k}" for k in range(self.n_betas)])
+
+    def slices(self) -> dict[str, slice]:
+        g, m = len(self.param_specs), len(self.material_specs)
+        return {"garment": slice(0, g), "material": slice(g, g + m), "betas": slice(g + m, g + m + self.n_betas)}
+
+    @staticmethod
+    def _unit(x: np.ndarray, specs: Sequence[dict]) -> np.ndarray:
+        out = np.empty_like(x, dtype=np.float64)
+        for j, s in enumerate(specs):
+            lo, hi = float(s["low"]), float(s["high"])
+            if s.get("log"):
+                out[..., j] = (np.log(x[..., j]) - math.log(lo)) / (math.log(hi) - math.log(lo))
+            else:
+                out[..., j] = (x[..., j] - lo) / (hi - lo)
+        return out
+
+    @staticmethod
+    def _value(u: np.ndarray, specs: Sequence[dict]) -> np.ndarray:
+        out = np.empty_like(u, dtype=np.float64)
+        for j, s in enumerate(specs):
+            lo, hi = float(s["low"]), float(s["high"])
+            if s.get("log"):
+                out[..., j] = np.exp(math.log(lo) + u[..., j] * (math.log(hi) - math.log(lo)))
+            else:
+                out[..., j] = lo + u[..., j] * (hi - lo)
+        return out
+
+    def normalise(self, params: np.ndarray, material: np.ndarray, betas: np.ndarray) -> np.ndarray:
+        """(n, d_G), (n, 3), (n, 10) in their units -> (n, p) in [0, 1] (float64)."""
+        params, material, betas = (np.atleast_2d(np.asarray(a, np.float64)) for a in (params, material, betas))
+        b = (betas + self.beta_bound) / (2.0 * self.beta_bound)
+        return np.concatenate([self._unit(params, self.param_specs), self._unit(material, self.material_specs), b], 1)
+
+    def denormalise(self, unit: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(n, p) -> (params (n, d_G), material (n, 3), betas (n, 10)), clipped to the valid box."""
+        u = np.clip(np.atleast_2d(np.asarray(unit, np.float64)), 0.0, 1.0)
+        sl = self.slices()
+        betas = u[:, sl["betas"]] * 2.0 * self.beta_bound - self.beta_bound
+        return self._value(u[:, sl["garment"]], self.param_specs), self._value(u[:, sl["material"]], self.material_specs), betas
+
+
+# ---------------------------------------------------------------- PCA of drapes
+
+
+@dataclass
+class MeshPCA:
+    """PCA of draped meshes of one type: ``coeffs = (verts.flat - mean) @ components.T``.
+
+    Fitted on the training part only. ``scale`` (metres) is the one vertex scale of the
+    type (the largest side of the training drapes' bounding box), used by the Table 1
+    metrics; ``coef_lo``/``coef_hi`` are each coefficient's range over the training part.
+    """
+
+    mean: np.ndarray
+    """(3V,) float64 metres."""
+    components: np.ndarray
+    """(k, 3V) float64, orthonormal rows."""
+    variance: np.ndarray
+    """(k,) variance of each coefficient over the training part (m^2)."""
+    explained: float
+    """Share of the training drapes' variance the k components keep."""
+    scale: float
+    coef_lo: np.ndarray
+    coef_hi: np.ndarray
+
+    @property
+    def k(self) -> int:
+        return int(self.components.shape[0])
+
+    def encode(self, verts: np.ndarray) -> np.ndarray:
+        """(n, V, 3) metres -> (n, k)."""
+        x = np.asarray(verts, np.float64).reshape(len(verts), -1)
+        return (x - self.mean) @ self.components.T
+
+    def decode(self, coeffs: np.ndarray) -> np.ndarray:
+        """(n, k) -> (n, V, 3) float32 metres."""
+        c = np.atleast_2d(np.asarray(coeffs, np.float64))
+        return (self.mean + c @ self.components).reshape(len(c), -1, 3).astype(np.float32)
+
+
+def fit_pca(verts: np.ndarray, k: int = 200) -> MeshPCA:
+    """PCA of (n, V, 3) training drapes; ``k`` is capped at n - 1 (the rank of centred data)."""
+    x = np.asarray(verts, np.float64).reshape(len(verts), -1)
+    if len(x) < 2:
+        raise GarmentError(f"a mesh PCA needs at least 2 training drapes, got {len(x)}")
+    if not np.isfinite(x).all():
+        raise GarmentError("training drapes contain NaN vertices (only ok samples can be learnt from)")
+    mean = x.mean(0)
+    xc = x - mean
+    _, s, vt = np.linalg.svd(xc, full_matrices=False)
+    k = int(min(k, len(x) - 1, vt.shape[0]))
+    var = s**2 / (len(x) - 1)
+    total = float(var.sum())
+    comps = vt[:k]
+    coef = xc @ comps.T
+    lo3 = x.reshape(len(x), -1, 3).min((0, 1))
+    hi3 = x.reshape(len(x), -1, 3).max((0, 1))
+    return MeshPCA(mean, comps, var[:k], float(var[:k].sum() / total) if total > 0 else 1.0,
+                   float((hi3 - lo3).max()), coef.min(0), coef.max(0))
+
+
+# ---------------------------------------------------------------- sketch features
+
+
+def sketch_float(img: np.ndarray) -> np.ndarray:
+    """A sketch (..., S, S) as float32 in [0, 1], white = 1 (uint8 is divided by 255)."""
+    a = np.asarray(img)
+    if a.dtype == np.uint8:
+        return a.astype(np.float32) / 255.0
+    a = a.astype(np.float32)
+    if not np.isfinite(a).all():
+        raise GarmentError("the sketch contains NaN or infinite pixels")
+    return np.clip(a, 0.0, 1.0)
+
+
+def hog_features(sketches: np.ndarray) -> np.ndarray:
+    """(n, S, S) sketches -> (n, 6084) float32 HOG descriptors (S = 224)."""
+    from garment_ops.sketch import hog_descriptor
+
+    imgs = sketch_float(sketches)
+    return np.stack([hog_descriptor(im) for im in imgs.reshape(-1, *imgs.shape[-2:])]).astype(np.float32)
+
+
+def cnn_input(sketches: np.ndarray) -> np.ndarray:
+    """(n, S, S) sketches -> (n, 1, 112, 112) float32 ink (1 = line, 0 = paper), area-averaged."""
+    imgs = 1.0 - sketch_float(sketches).reshape(-1, *np.shape(sketches)[-2:])
+    s = imgs.shape[-1]
+    if s % CNN_INPUT_PX == 0:
+        f = s // CNN_INPUT_PX
+        out = imgs.reshape(len(imgs), CNN_INPUT_PX, f, CNN_INPUT_PX, f).mean((2, 4))
+    else:
+        from PIL import Image
+
+        out = np.stack([np.asarray(Image.fromarray(im).resize((CNN_INPUT_PX, CNN_INPUT_PX), Image.BOX)) for im in imgs])
+    return out[:, None].astype(np.float32)
+
+
+def sketch_inputs(feature: str, sketches: np.ndarray) -> np.ndarray:
+    """What the sketch encoder takes: HOG vectors or CNN images."""
+    return hog_features(sketches) if feature == "hog" else cnn_input(sketches)
+
+
+# ---------------------------------------------------------------- networks
+
+
+def _torch():
+    import torch
+
+    return torch
+
+
+def mlp(widths: Sequence[int], dropout: float = 0.0):
+    """Linear blocks (Linear -> ReLU -> BatchNorm) from widths[0] to widths[-1]; the last
+    layer is a plain Linear. ``len(widths) - 1`` blocks in all."""
+    nn = _torch().nn
+    layers: list = []
+    for i in range(len(widths) - 1):
+        layers.append(nn.Linear(widths[i], widths[i + 1]))
+        if i < len(widths) - 2:
+            layers += [nn.ReLU(), nn.BatchNorm1d(widths[i + 1])]
+            if dropout > 0:
+                layers.append(nn.Dropout(dropout))
+    return nn.Sequential(*layers)
+
+
+def sketch_cnn(channels: Sequence[int]):
+    """Five stride-2 convolutions (BatchNorm, ReLU) on a (1, 112, 112) ink image -> (c5 * 4 * 4) features."""
+    nn = _torch().nn
+    layers: list = []
+    c_in = 1
+    for i, c in enumerate(channels):
+        k = 5 if i == 0 else 3
+        layers += [nn.Conv2d(c_in, c, k, stride=2, padding=k // 2, bias=False), nn.BatchNorm2d(c), nn.ReLU()]
+        c_in = c
+    layers += [nn.AdaptiveAvgPool2d(4), nn.Flatten()]
+    return nn.Sequential(*layers)
+
+
+def s2l_widths(in_dim: int, cfg: ModelConfig) -> list[int]:
+    """f_S2L: 10 blocks; six at s2l_width, then 1000 (capped by the width), 500, 200, K (as the paper)."""
+    w = cfg.s2l_width
+    return [in_dim] + [w] * 6 + [min(1000, w), min(500, w), 200, cfg.latent_dim]
+
+
+def p2l_widths(p: int, cfg: ModelConfig) -> list[int]:
+    """f_P2L: 6 blocks; the first keeps p, then K."""
+    return [p, p] + [cfg.latent_dim] * 5
+
+
+def l2m_widths(k: int, cfg: ModelConfig) -> list[int]:
+    """f_L2M: 6 blocks; 100, 100, then k (the paper's 200)."""
+    return [cfg.latent_dim, 100, 100] + [k] * 4
+
+
+def l2p_widths(p: int, cfg: ModelConfig) -> list[int]:
+    """f_L2P: 6 blocks; five keep K, the last gives p."""
+    return [cfg.latent_dim] * 6 + [p]
+
+
+def style_widths(k: int, cfg: ModelConfig) -> list[int]:
+    """Siamese 𝒢: 6 blocks from the k PCA coefficients; five keep k, the last gives style_dim."""
+    return [k] * 6 + [cfg.style_dim]
+
+
+def feature_dim(cfg: ModelConfig, sketch_px: int = 224) -> int:
+    if cfg.feature == "hog":
+        cells = sketch_px // 16
+        return (cells - 1) ** 2 * 4 * 9
+    return cfg.cnn_channels[-1] * 16
+
+
+def _build_module(cfg: ModelConfig, p: int, k: int, sketch_px: int):
+    """The torch module of one type: networks plus the PCA/template buffers."""
+    torch = _torch()
+    nn = torch.nn
+
+    class ShapeSpaceNet(nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.cnn = sketch_cnn(cfg.cnn_channels) if cfg.feature == "cnn" else None
+            self.s2l = mlp(s2l_widths(feature_dim(cfg, sketch_px), cfg), cfg.dropout)
+            self.p2l = mlp(p2l_widths(p, cfg), cfg.dropout)
+            self.l2m = mlp(l2m_widths(k, cfg), cfg.dropout)
+            self.l2p = mlp(l2p_widths(p, cfg), cfg.dropout)
+            self.style = mlp(style_widths(k, cfg))
+
+        def sketch_latent(self, x):
+            return self.s2l(self.cnn(x) if self.cnn is not None else x)
+
+        def forward(self, x, p_unit):
+            """Returns (P from S, M from S, M from P, P from P), the four terms of the joint loss."""
+            ls, lp = self.sketch_latent(x), self.p2l(p_unit)
+            return self.l2p(ls), self.l2m(ls), self.l2m(lp), self.l2p(lp)
+
+    return ShapeSpaceNet()
+
+
+def direct_s2m(cfg: ModelConfig, k: int, sketch_px: int = 224):
+    """The baseline: a direct S -> M network (same encoder and decoder shapes, no joint terms)."""
+    torch = _torch()
+    nn = torch.nn
+
+    class DirectS2M(nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.cnn = sketch_cnn(cfg.cnn_channels) if cfg.feature == "cnn" else None
+            self.s2l = mlp(s2l_widths(feature_dim(cfg, sketch_px), cfg), cfg.dropout)
+            self.l2m = mlp(l2m_widths(k, cfg), cfg.dropout)
+
+        def forward(self, x):
+            return self.l2m(self.s2l(self.cnn(x) if self.cnn is not None else x))
+
+    return DirectS2M()
+
+
+# ---------------------------------------------------------------- the model object
+
+
+@dataclass
+class Template:
+    """The type's template topology: what a decoded mesh is drawn and textured with."""
+
+    faces: np.ndarray
+    """(F, 3) int64."""
+    uv: np.ndarray
+    """(V, 2) float32, metres in the fixed per-panel layout (the default pattern's)."""
+
+
+@dataclass
+class Prediction:
+    """What a query returns, in the domains' own units."""
+
+    params: dict
+    """Garment parameter name -> value (units as ``garment params TYPE`` lists them)."""
+    material: dict
+    """stretch N/m, bend N*m, shear N/m."""
+    betas: np.ndarray
+    """(10,) body shape."""
+    verts: np.ndarray
+    """(V, 3) float32 metres, template topology."""
+    latent: np.ndarray
+    """(K,) the latent code."""
+
+
+class GarmentModel:
+    """The shared shape space of one garment type: PCA, normalisation, networks, template.
+
+    Built by :func:`garment_ops.learn.train.fit` (or :meth:`load`); all methods run the
+    networks in eval mode without gradients, so the same input gives the same output.
+    Arrays in, arrays out: ``from_sketch(image)``, ``from_params(G, material, B)``,
+    ``encode``/``decode`` in L, ``style(verts)``.
+    """
+
+    def __init__(self, garment_type: str, config: ModelConfig, space: ParamSpace, pca: MeshPCA,
+                 template: Template, sketch_px: int = 224, meta: dict | None = None):
+        self.garment_type = garment_type
+        self.config = config
+        self.space = space
+        self.pca = pca
+        self.template = template
+        self.sketch_px = int(sketch_px)
+        self.meta = dict(meta or {})
+        # the components are stored as float32: round them now so a saved and loaded
+        # model gives exactly the outputs of this one
+        pca.components = pca.components.astype(np.float32).astype(np.float64)
+        self.net = _build_module(config, space.dim, pca.k, self.sketch_px)
+        torch = _torch()
+        # M targets are PCA coefficients divided by m_scale, so predicting the mean costs
+        # as much as it does for P in [0, 1] (variance 1/12 per component).
+        self.m_scale = float(math.sqrt(12.0 * max(float(np.mean(pca.variance)), 1e-20)))
+        self._pca_mean = torch.as_tensor(pca.mean, dtype=torch.float32)
+        self._pca_comp = torch.as_tensor(pca.components, dtype=torch.float32)
+        self.net.eval()
+
+    # ------------------------------------------------------------ conversions
+    def m_target(self, verts: np.ndarray) -> np.ndarray:
+        """(n, V, 3) metres -> (n, k) float32: the M the networks learn."""
+        return (self.pca.encode(verts) / self.m_scale).astype(np.float32)
+
+    def m_to_verts(self, m: np.ndarray) -> np.ndarray:
+        return self.pca.decode(np.asarray(m, np.float64) * self.m_scale)
+
+    def m_to_verts_torch(self, m):
+        """Differentiable decode: (n, k) tensor -> (n, V, 3) metres."""
+        return (self._pca_mean + (m * self.m_scale) @ self._pca_comp).reshape(m.shape[0], -1, 3)
+
+    def sketch_inputs(self, sketches: np.ndarray) -> np.ndarray:
+        s = np.asarray(sketches)
+        if s.ndim == 2:
+            s = s[None]
+        if s.ndim != 3 or s.shape[-1] != self.sketch_px or s.shape[-2] != self.sketch_px:
+            raise GarmentError(f"the model takes {self.sketch_px}x{self.sketch_px} sketches, got shape {s.shape}"
+                               " (normalise a drawing with garment sketch normalize first)")
+        return sketch_inputs(self.config.feature, s)
+
+    def _run(self, fn, *arrays):
+        torch = _torch()
+        self.net.eval()
+        with torch.no_grad():
+            out = fn(*[torch.as_tensor(np.asarray(a, np.float32)) for a in arrays])
+        return [o.numpy() for o in out] if isinstance(out, tuple) else out.numpy()
+
+    def _predictions(self, latent: np.ndarray) -> list[Prediction]:
+        p_unit, m = self._run(lambda z: (self.net.l2p(z), self.net.l2m(z)), latent)
+        verts = self.m_to_verts(m)
+        g, mat, b = self.space.denormalise(p_unit)
+        gn = [s["name"] for s in self.space.param_specs]
+        mn = [s["name"] for s in self.space.material_specs]
+        return [Prediction(dict(zip(gn, map(float, g[i]))), dict(zip(mn, map(float, mat[i]))), b[i], verts[i], latent[i])
+                for i in range(len(latent))]
+
+    # ------------------------------------------------------------ queries
+    def encode_sketch(self, sketches: np.ndarray) -> np.ndarray:
+        """(n, S, S) or (S, S) sketches -> (n, K) latent codes."""
+        return self._run(self.net.sketch_latent, self.sketch_inputs(sketches))
+
+    def encode_params(self, params, material, betas) -> np.ndarray:
+        """P in units ((n, d_G), (n, 3), (n, 10)) -> (n, K) latent codes."""
+        return self.encode_unit(self.space.normalise(params, material, betas))
+
+    def encode_unit(self, p_unit: np.ndarray) -> np.ndarray:
+        return self._run(self.net.p2l, np.atleast_2d(p_unit))
+
+    def encode(self, *, sketch=None, params=None, material=None, betas=None) -> np.ndarray:
+        """A latent code from a sketch, or from (G, material, B)."""
+        if sketch is not None:
+            return self.encode_sketch(sketch)
+        return self.encode_params(params, material, betas)
+
+    def decode(self, latent: np.ndarray) -> list[Prediction]:
+        """(n, K) latent codes -> a Prediction (params, material, betas, mesh) each."""
+        return self._predictions(np.atleast_2d(np.asarray(latent, np.float32)))
+
+    def from_sketch(self, image: np.ndarray) -> tuple[dict, dict, np.ndarray, np.ndarray]:
+        """One (S, S) sketch -> (params, material, betas (10,), verts (V, 3) metres)."""
+        p = self.decode(self.encode_sketch(image))[0]
+        return p.params, p.material, p.betas, p.verts
+
+    def from_params(self, params, material, betas) -> np.ndarray:
+        """(G, material, B) -> draped verts (V, 3) metres, or (n, V, 3) for batches.
+
+        ``params``/``material`` are dicts (name -> value; missing names take the defaults)
+        or arrays in the declared order; betas (10,) or (n, 10)."""
+        g, mat, b, single = self._coerce(params, material, betas)
+        m = self._run(lambda x: self.net.l2m(self.net.p2l(x)), self.space.normalise(g, mat, b))
+        v = self.m_to_verts(m)
+        return v[0] if single else v
+
+    def _coerce(self, params, material, betas):
+        def vec(x, specs, what):
+            if isinstance(x, dict):
+                unknown = [k for k in x if k not in {s["name"] for s in specs}]
+                if unknown:
+                    raise GarmentError(f"unknown {what} parameter(s) {unknown}; known: {', '.join(s['name'] for s in specs)}")
+                return np.array([[float(x.get(s["name"], s["default"])) for s in specs]])
+            if x is None:
+                return np.array([[float(s["default"]) for s in specs]])
+            return np.atleast_2d(np.asarray(x, np.float64))
+
+        single = not (isinstance(betas, np.ndarray) and betas.ndim == 2)
+        g = vec(params, self.space.param_specs, self.garment_type)
+        mat = vec(material, self.space.material_specs, "material")
+        b = np.zeros((1, self.space.n_betas)) if betas is None else np.atleast_2d(np.asarray(betas, np.float64))
+        n = max(len(g), len(mat), len(b))
+        g, mat, b = (np.broadcast_to(a, (n, a.shape[1])) for a in (g, mat, b))
+        for arr, specs, what in ((g, self.space.param_specs, self.garment_type), (mat, self.space.material_specs, "material")):
+            if arr.shape[1] != len(specs):
+                raise GarmentError(f"{what} takes {len(specs)} values, got {arr.shape[1]}")
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                raise GarmentError(f"{what} parameter {specs[int(np.argwhere(bad)[0][1])]['name']} is not a finite number")
+        if b.shape[1] != self.space.n_betas or not np.isfinite(b).all():
+            raise GarmentError(f"betas must be {self.space.n_betas} finite numbers")
+        return g, mat, b, single and n == 1
+
+    def style(self, verts: np.ndarray) -> np.ndarray:
+        """(n, V, 3) or (V, 3) drapes -> (n, style_dim) Siamese style embeddings."""
+        v = np.asarray(verts, np.float64)
+        if v.ndim == 2:
+            v = v[None]
+        return self._run(self.net.style, self.m_target(v))
+
+    # ------------------------------------------------------------ save / load
+    def state(self) -> dict:
+        """Everything but the weights, as JSON-ready values."""
+        return {
+            "format": MODEL_FORMAT, "format_version": MODEL_FORMAT_VERSION, "garment_type": self.garment_type,
+            "config": self.config.to_dict(), "sketch_px": self.sketch_px,
+            "space": {"param_specs": list(self.space.param_specs), "material_specs": list(self.space.material_specs),
+                      "beta_bound": self.space.beta_bound, "n_betas": self.space.n_betas},
+            "pca": {"explained": self.pca.explained, "scale": self.pca.scale, "k": self.pca.k},
+            "meta": self.meta,
+        }
+
+    def save(self, directory: str | Path) -> Path:
+        """Write ``model.json`` (config, normalisation, metadata), ``arrays.npz`` (PCA,
+        template) and ``weights.pt`` (a state dict, loaded with ``weights_only``)."""
+        torch = _torch()
+        d = Path(directory)
+        d.mkdir(parents=True, exist_ok=True)
+        (d / "model.json").write_text(json.dumps(self.state(), indent=1, default=_json_default))
+        np.savez_compressed(d / "arrays.npz", pca_mean=self.pca.mean, pca_components=self.pca.components.astype(np.float32),
+                            pca_variance=self.pca.variance, coef_lo=self.pca.coef_lo, coef_hi=self.pca.coef_hi,
+                            faces=self.template.faces, uv=self.template.uv)
+        torch.save(self.net.state_dict(), d / "weights.pt")
+        return d
+
+    @classmethod
+    def load(cls, directory: str | Path) -> "GarmentModel":
+        """Read a model written by :meth:`save`."""
+        torch = _torch()
+        d = Path(directory)
+        try:
+            state = json.loads((d / "model.json").read_text())
+        except FileNotFoundError:
+            raise GarmentError(f"no model at {d} (model.json missing)") from None
+        except (OSError, ValueError) as exc:
+            raise GarmentError(f"cannot read the model at {d}: {exc}") from None
+        if state.get("format") != MODEL_FORMAT or int(state.get("format_version", 0)) > MODEL_FORMAT_VERSION:
+            raise GarmentError(f"{d} is not a garment shape-space model of a version this code reads")
+        a = np.load(d / "arrays.npz")
+        comps = a["pca_components"].astype(np.float64)
+        pca = MeshPCA(a["pca_mean"], comps, a["pca_variance"], float(state["pca"]["explained"]),
+                      float(state["pca"]["scale"]), a["coef_lo"], a["coef_hi"])
+        sp = state["space"]
+        space = ParamSpace(tuple(sp["param_specs"]), tuple(sp["material_specs"]), float(sp["beta_bound"]), int(sp["n_betas"]))
+        cfg = ModelConfig(**{**state["config"], "cnn_channels": tuple(state["config"]["cnn_channels"])})
+        model = cls(state["garment_type"], cfg, space, pca, Template(a["faces"], a["uv"]), state["sketch_px"], state["meta"])
+        model.net.load_state_dict(torch.load(d / "weights.pt", map_location="cpu", weights_only=True))
+        model.net.eval()
+        return model
+
+
+def _json_default(x: Any):
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.floating,)):
+        return float(x)
+    raise TypeError(f"not JSON: {type(x).__name__}")
