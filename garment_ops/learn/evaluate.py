@@ -2,7 +2,7 @@
 
 From a **sketch** (S -> L -> P and M) and from **parameters** (P -> L -> P and M), the
 errors of :mod:`garment_ops.learn.metrics` for the mesh (PCA coefficients and vertices),
-the body (betas and vertices) and the garment parameters (with material). Baselines
+the body (betas and vertices), the garment parameters and (apart) the material. Baselines
 on the same samples: nearest-neighbour retrieval (the training drape whose clean
 sketch is closest in HOG) and the direct S -> M network trained beside the model
 without the joint terms. Pure: torch + numpy.
@@ -101,12 +101,12 @@ def table_row(model: GarmentModel, p_hat: np.ndarray | None, m_hat: np.ndarray, 
     if p_hat is not None:
         p_true = model.space.normalise(s.params, s.material, s.betas)
         sl = model.space.slices()
-        gm = np.r_[np.arange(sl["garment"].start, sl["garment"].stop), np.arange(sl["material"].start, sl["material"].stop)]
         b_hat = model.space.denormalise(p_hat)[2]
         row.update({
             "body_betas_pct": MX.unit_rms_pct(np.clip(p_hat[:, sl["betas"]], 0, 1), p_true[:, sl["betas"]]),
             "body_vert_pct": MX.vert_pct(body_verts(b_hat), body_verts(s.betas), body_scale()),
-            "garment_params_pct": MX.unit_rms_pct(np.clip(p_hat[:, gm], 0, 1), p_true[:, gm]),
+            "garment_params_pct": MX.unit_rms_pct(np.clip(p_hat[:, sl["garment"]], 0, 1), p_true[:, sl["garment"]]),
+            "material_pct": MX.unit_rms_pct(np.clip(p_hat[:, sl["material"]], 0, 1), p_true[:, sl["material"]]),
         })
     return {k: row[k] for k in MX.KEYS if k in row}
 
@@ -169,8 +169,10 @@ def evaluate(model: GarmentModel, s: Samples, baselines: Baselines | None = None
 
 def format_table(results: dict, split: str = "test") -> str:
     """The evaluation as a text table (one block per type)."""
-    cols = ("mesh_pca_pct", "mesh_vert_pct", "mesh_vert_mm", "body_betas_pct", "body_vert_pct", "garment_params_pct")
-    head = f"{'':26}" + "".join(f"{c.replace('_pct', ' %').replace('_mm', ' mm'):>16}" for c in cols)
+    cols = ("mesh_pca_pct", "mesh_vert_pct", "mesh_vert_mm", "body_betas_pct", "body_vert_pct", "garment_params_pct",
+            "material_pct")
+    names = ("mesh PCA %", "mesh vert %", "mesh mm", "betas %", "body vert %", "garment %", "material %")
+    head = f"{'':28}" + "".join(f"{c:>12}" for c in names)
     lines = [f"Table 1 ({split} split): L2 errors in % of the [0, 1]-normalised range; vertices: mean distance / type scale",
              head]
     for t, r in results.items():
@@ -183,7 +185,7 @@ def format_table(results: dict, split: str = "test") -> str:
             rows.append((f"{name.replace('_', ' ')} (sketch)", b["sketch"]))
         for name, row in rows:
             if row:
-                lines.append(f"  {name:24}" + "".join(f"{row[c]:>16.2f}" if c in row else f"{'-':>16}" for c in cols))
+                lines.append(f"  {name:26}" + "".join(f"{row[c]:>12.2f}" if c in row else f"{'-':>12}" for c in cols))
     return "\n".join(lines)
 
 

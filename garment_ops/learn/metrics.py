@@ -2,8 +2,7 @@
 
 Every error is an average L2 error in % of a [0, 1]-normalised range:
 
-- vectors already in [0, 1] (garment parameters with material, body betas, PCA
-  coefficients after their own normalisation) give the root-mean-square error per
+- vectors in [0, 1] (garment parameters, material in log space, body betas) give the root-mean-square error per
   component: ``100 * mean_i |x_hat_i - x_i|_2 / sqrt(d)``;
 - vertices give the mean Euclidean distance per vertex divided by one scale per type
   (the largest side of the bounding box of that type's training drapes, or of the mean
@@ -20,7 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-KEYS = ("mesh_pca_pct", "mesh_vert_pct", "body_betas_pct", "body_vert_pct", "garment_params_pct", "mesh_vert_mm")
+KEYS = ("mesh_pca_pct", "mesh_vert_pct", "body_betas_pct", "body_vert_pct", "garment_params_pct", "material_pct",
+        "mesh_vert_mm")
 
 
 def unit_rms_pct(pred: np.ndarray, true: np.ndarray) -> float:

@@ -15,8 +15,11 @@ Three domains of one garment:
   by a PCA of the training drapes (``k <= 200`` coefficients) kept inside the model.
 
 Four mappings through a latent space L (K = 100), each a stack of *linear blocks*
-(Linear -> ReLU -> BatchNorm); the last layer of each mapping is a plain Linear (a
-ReLU there would clip negative PCA coefficients and latent codes). Block counts are the
+(Linear -> ReLU, then the paper's BatchNorm when ``norm="batch"``); the last layer of
+each mapping is a plain Linear (a ReLU there would clip negative PCA coefficients and
+latent codes). The default leaves BatchNorm out and adds skip connections to blocks of
+equal width: with a few hundred drapes BatchNorm made the networks memorise (see
+:attr:`ModelConfig.norm`). Block counts are the
 paper's: f_S2L 10, f_P2L 6, f_L2M 6, f_L2P 6, Siamese 6. Widths follow the paper except
 f_S2L, whose first six blocks are ``s2l_width`` wide instead of the feature width
 (6,084 x 6,084 layers would be 220 M parameters for a few hundred drapes).
@@ -38,6 +41,7 @@ import numpy as np
 from garment_ops.errors import GarmentError
 
 FEATURES = ("hog", "cnn")
+NORMS = ("batch", "layer", "none")
 MODEL_FORMAT = "garment-ops/shape-space"
 MODEL_FORMAT_VERSION = 1
 CNN_INPUT_PX = 112
@@ -62,6 +66,14 @@ class ModelConfig:
     """Dropout after each hidden block (0: none, as in the paper)."""
     style_dim: int = 100
     """Dimension of the Siamese style embedding."""
+    norm: str = "none"
+    """Normalisation in each linear block: "batch" (the paper's BatchNorm), "layer" or "none".
+    Measured on 214 training skirts: with BatchNorm the P -> L -> P path stayed at chance
+    on validation (MSE 0.09 vs 1/12) and sketch -> mesh was 3.7 % on test; without it (and
+    with skip connections) P -> P learnt and sketch -> mesh reached 2.8 %."""
+    residual: bool = True
+    """Blocks whose input and output widths agree add their input (a skip connection;
+    without normalisation a 10-block plain stack trains slowly)."""
 
     def __post_init__(self) -> None:
         if self.feature not in FEATURES:
@@ -74,6 +86,10 @@ class ModelConfig:
         object.__setattr__(self, "cnn_channels", ch)
         if len(ch) != 5 or any(isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 1024 for c in ch):
             raise GarmentError(f"cnn_channels must be 5 integers in [1, 1024], got {list(ch)}")
+        if self.norm not in NORMS:
+            raise GarmentError(f"norm must be one of {', '.join(NORMS)}, got {self.norm!r}")
+        if not isinstance(self.residual, bool):
+            raise GarmentError(f"residual must be true or false, got {self.residual!r}")
         if not (isinstance(self.dropout, (int, float)) and 0.0 <= float(self.dropout) < 1.0):
             raise GarmentError(f"dropout must be in [0, 1), got {self.dropout!r}")
 
@@ -264,18 +280,35 @@ def _torch():
     return torch
 
 
-def mlp(widths: Sequence[int], dropout: float = 0.0):
-    """Linear blocks (Linear -> ReLU -> BatchNorm) from widths[0] to widths[-1]; the last
-    layer is a plain Linear. ``len(widths) - 1`` blocks in all."""
-    nn = _torch().nn
-    layers: list = []
-    for i in range(len(widths) - 1):
-        layers.append(nn.Linear(widths[i], widths[i + 1]))
-        if i < len(widths) - 2:
-            layers += [nn.ReLU(), nn.BatchNorm1d(widths[i + 1])]
-            if dropout > 0:
-                layers.append(nn.Dropout(dropout))
-    return nn.Sequential(*layers)
+def mlp(widths: Sequence[int], dropout: float = 0.0, norm: str = "batch", residual: bool = False):
+    """Linear blocks (Linear -> ReLU -> norm) from widths[0] to widths[-1]; the last layer
+    is a plain Linear. ``len(widths) - 1`` blocks in all. ``norm``: "batch" (the paper's
+    BatchNorm), "layer" or "none"; ``residual``: a block whose input and output widths
+    agree adds its input to its output."""
+    torch = _torch()
+    nn = torch.nn
+
+    class Block(nn.Module):
+        def __init__(self, n_in: int, n_out: int, last: bool):
+            super().__init__()
+            self.linear = nn.Linear(n_in, n_out)
+            self.skip = residual and not last and n_in == n_out
+            post: list = []
+            if not last:
+                post.append(nn.ReLU())
+                if norm == "batch":
+                    post.append(nn.BatchNorm1d(n_out))
+                elif norm == "layer":
+                    post.append(nn.LayerNorm(n_out))
+                if dropout > 0:
+                    post.append(nn.Dropout(dropout))
+            self.post = nn.Sequential(*post)
+
+        def forward(self, x):
+            y = self.post(self.linear(x))
+            return x + y if self.skip else y
+
+    return nn.Sequential(*[Block(widths[i], widths[i + 1], i == len(widths) - 2) for i in range(len(widths) - 1)])
 
 
 def sketch_cnn(channels: Sequence[int]):
@@ -333,11 +366,11 @@ def _build_module(cfg: ModelConfig, p: int, k: int, sketch_px: int):
         def __init__(self):
             super().__init__()
             self.cnn = sketch_cnn(cfg.cnn_channels) if cfg.feature == "cnn" else None
-            self.s2l = mlp(s2l_widths(feature_dim(cfg, sketch_px), cfg), cfg.dropout)
-            self.p2l = mlp(p2l_widths(p, cfg), cfg.dropout)
-            self.l2m = mlp(l2m_widths(k, cfg), cfg.dropout)
-            self.l2p = mlp(l2p_widths(p, cfg), cfg.dropout)
-            self.style = mlp(style_widths(k, cfg))
+            self.s2l = mlp(s2l_widths(feature_dim(cfg, sketch_px), cfg), cfg.dropout, cfg.norm, cfg.residual)
+            self.p2l = mlp(p2l_widths(p, cfg), cfg.dropout, cfg.norm, cfg.residual)
+            self.l2m = mlp(l2m_widths(k, cfg), cfg.dropout, cfg.norm, cfg.residual)
+            self.l2p = mlp(l2p_widths(p, cfg), cfg.dropout, cfg.norm, cfg.residual)
+            self.style = mlp(style_widths(k, cfg), 0.0, cfg.norm, cfg.residual)
 
         def sketch_latent(self, x):
             return self.s2l(self.cnn(x) if self.cnn is not None else x)
@@ -345,7 +378,10 @@ def _build_module(cfg: ModelConfig, p: int, k: int, sketch_px: int):
         def forward(self, x, p_unit):
             """Returns (P from S, M from S, M from P, P from P), the four terms of the joint loss."""
             ls, lp = self.sketch_latent(x), self.p2l(p_unit)
-            return self.l2p(ls), self.l2m(ls), self.l2m(lp), self.l2p(lp)
+            z = torch.cat([ls, lp])
+            pp, mm = self.l2p(z), self.l2m(z)
+            n = ls.shape[0]
+            return pp[:n], mm[:n], mm[n:], pp[n:]
 
     return ShapeSpaceNet()
 
@@ -359,8 +395,8 @@ def direct_s2m(cfg: ModelConfig, k: int, sketch_px: int = 224):
         def __init__(self):
             super().__init__()
             self.cnn = sketch_cnn(cfg.cnn_channels) if cfg.feature == "cnn" else None
-            self.s2l = mlp(s2l_widths(feature_dim(cfg, sketch_px), cfg), cfg.dropout)
-            self.l2m = mlp(l2m_widths(k, cfg), cfg.dropout)
+            self.s2l = mlp(s2l_widths(feature_dim(cfg, sketch_px), cfg), cfg.dropout, cfg.norm, cfg.residual)
+            self.l2m = mlp(l2m_widths(k, cfg), cfg.dropout, cfg.norm, cfg.residual)
 
         def forward(self, x):
             return self.l2m(self.s2l(self.cnn(x) if self.cnn is not None else x))

@@ -298,7 +298,13 @@ class _Joint:  # replaced by a torch Module subclass on first use (keeps torch o
             def forward(self, x, p):
                 ls = self.s2l(self.cnn(x) if self.cnn is not None else x)
                 lp = self.p2l(p)
-                out = (self.l2p(ls), self.l2m(ls), self.l2m(lp), self.l2p(lp))
+                # one batch through the shared decoders: their BatchNorm statistics are then
+                # those of latent codes from both encoders, in training as at inference
+                # (two separate calls would mix two distributions into the running stats)
+                z = torch.cat([ls, lp])
+                pp, mm = self.l2p(z), self.l2m(z)
+                n = ls.shape[0]
+                out = (pp[:n], mm[:n], mm[n:], pp[n:])
                 return out + ((self.baseline(x),) if self.baseline is not None else ())
 
         return Joint(net, baseline)
