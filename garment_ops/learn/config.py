@@ -72,6 +72,8 @@ class TrainConfig:
     """Register each type's model as ``garment-<type>`` with the alias ``candidate``."""
     storage_path: str | None = None
     """Where Ray Train keeps checkpoints (a path or URL); None: ``train_runs/`` next to a local store."""
+    checkpoint_every: int = 1
+    """Epochs between Ray Train checkpoints (a stopped run resumes from the last one)."""
     eval_simulate: int = 0
     """After training, drape this many test predictions with Newton and report the distance (0: skip)."""
 
@@ -108,6 +110,7 @@ class TrainConfig:
         _int(self.workers, "workers", 1, 1024)
         _int(self.threads_per_worker, "threads_per_worker", 1, 256)
         _int(self.eval_simulate, "eval_simulate", 0, 1000)
+        _int(self.checkpoint_every, "checkpoint_every", 1, 100_000)
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
