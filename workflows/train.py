@@ -304,7 +304,6 @@ def _train_type(cfg, t, idx, prep, uri, exp_id, storage, fresh, TorchTrainer, Sc
     from garment_ops.learn.data import read_samples
     from garment_ops.learn.evaluate import evaluate, load_baselines
     from garment_ops.learn.model import GarmentModel
-    from garment_ops.learn.plots import review_plots
 
     ident = idx.identity()
     base = f"{cfg.name}-{t}-{_identity_hash(cfg, ident, t)}"

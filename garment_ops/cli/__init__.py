@@ -19,11 +19,12 @@ from . import body as _body
 from . import dataset as _dataset
 from . import demo as _demo
 from . import drape as _drape
+from . import learn as _learn
 from . import patterns as _patterns
 from . import sketch as _sketch
 
 # The explicit registry of subcommand modules (no lookups by string).
-COMMAND_MODULES = (_demo, _patterns, _body, _drape, _sketch, _dataset)
+COMMAND_MODULES = (_demo, _patterns, _body, _drape, _sketch, _dataset, _learn)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -47,8 +47,14 @@ class TrainConfig:
     weight_decay: float = 1e-5
     loss_weights: tuple[float, float, float, float] = (40.0, 40.0, 1.0, 1.0)
     """w1..w4 of the joint loss: P from S, M from S, M from P, P from P (the paper: w1 = w2 = 40 w3 = 40 w4)."""
+    latent_weight: float = 0.0
+    """Weight of an extra term beyond the paper, |f_S2L(S) - f_P2L(P)|^2 with the parameter
+    code held fixed: it pulls a sketch's code to its design's (0: the paper's loss)."""
     patience: int = 60
     """Stop after this many epochs without a better validation loss (0: never stop early)."""
+    early_stop_on: str = "m_from_s"
+    """The validation figure early stopping and the kept epoch follow: "m_from_s" (sketch -> mesh,
+    what a designer sees; the direct baseline is judged by the same term) or "loss" (the weighted joint loss)."""
     val_fraction: float = 0.1
     """Share of the train split held out for early stopping (none below 10 samples)."""
     seed: int = 0
@@ -98,7 +104,10 @@ class TrainConfig:
         if len(w) != 4 or any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0 for x in w) \
                 or sum(w) <= 0:
             raise GarmentError(f"loss_weights must be 4 non-negative numbers (w1..w4), not all 0, got {list(w)}")
+        _num(self.latent_weight, "latent_weight", 0.0, 1e6, low_open=False)
         _int(self.patience, "patience", 0, 100_000)
+        if self.early_stop_on not in ("m_from_s", "loss"):
+            raise GarmentError(f"early_stop_on must be 'm_from_s' or 'loss', got {self.early_stop_on!r}")
         _num(self.val_fraction, "val_fraction", 0.0, 0.5, low_open=False)
         _int(self.seed, "seed", 0, 2**63 - 1)
         if self.max_train_samples is not None:

@@ -32,7 +32,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -459,8 +459,8 @@ class GarmentModel:
         # M targets are PCA coefficients divided by m_scale, so predicting the mean costs
         # as much as it does for P in [0, 1] (variance 1/12 per component).
         self.m_scale = float(math.sqrt(12.0 * max(float(np.mean(pca.variance)), 1e-20)))
-        self._pca_mean = torch.as_tensor(pca.mean, dtype=torch.float32)
-        self._pca_comp = torch.as_tensor(pca.components, dtype=torch.float32)
+        self._pca_mean = torch.tensor(np.array(pca.mean, np.float32))
+        self._pca_comp = torch.tensor(np.array(pca.components, np.float32))
         self.net.eval()
 
     # ------------------------------------------------------------ conversions

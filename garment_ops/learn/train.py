@@ -17,6 +17,7 @@ augmented) drawn at random; the validation loss uses the clean views.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field
@@ -216,8 +217,10 @@ def fit(model: GarmentModel, train: Samples, val: Samples, cfg: TrainConfig, ctx
             out = trainable(x, p)
             terms = torch.stack([F.mse_loss(out[0], p), F.mse_loss(out[1], m), F.mse_loss(out[2], m), F.mse_loss(out[3], p)])
             loss = (w * terms).sum()
+            if cfg.latent_weight > 0:
+                loss = loss + cfg.latent_weight * F.mse_loss(out[4], out[5].detach())
             if baseline is not None:
-                b_loss = F.mse_loss(out[4], m)
+                b_loss = F.mse_loss(out[6], m)
                 loss = loss + cfg.loss_weights[1] * b_loss
             opt.zero_grad(set_to_none=True)
             loss.backward()
@@ -239,7 +242,8 @@ def fit(model: GarmentModel, train: Samples, val: Samples, cfg: TrainConfig, ctx
             rec.update({f"val_{t}": float(v) for t, v in zip(TERMS, val_terms[:4])})
             if baseline is not None:
                 rec["val_direct_s2m"] = float(val_terms[4])
-        monitor = rec.get("val_loss", rec["train_loss"])
+        key = "loss" if cfg.early_stop_on == "loss" else cfg.early_stop_on
+        monitor = rec.get(f"val_{key}", rec[f"train_{key}"])
         if monitor < best["val"]:
             best.update(val=monitor, epoch=epoch + 1, net=_copy_state(net))
             bad = 0
@@ -251,8 +255,9 @@ def fit(model: GarmentModel, train: Samples, val: Samples, cfg: TrainConfig, ctx
                 best.update(baseline_val=bmon, baseline=_copy_state(baseline))
         history.append(rec)
         stop = cfg.patience > 0 and bad >= cfg.patience and epoch + 1 < cfg.epochs
-        ctx.report(rec, (lambda: {"joint": _copy_state(joint), "opt": opt.state_dict(), "epoch": epoch,
-                                  "history": history, "bad": bad, "best": best}) if ctx.rank == 0 else None)
+        ctx.report(rec, (lambda: copy.deepcopy({"joint": _copy_state(joint), "opt": opt.state_dict(), "epoch": epoch,
+                                                "history": history, "bad": bad, "best": best}))
+                   if ctx.rank == 0 else None)
         _progress(ctx, model.garment_type, cfg, rec, history, epoch, stop)
         if stop:
             stopped = True
@@ -304,7 +309,7 @@ class _Joint:  # replaced by a torch Module subclass on first use (keeps torch o
                 z = torch.cat([ls, lp])
                 pp, mm = self.l2p(z), self.l2m(z)
                 n = ls.shape[0]
-                out = (pp[:n], mm[:n], mm[n:], pp[n:])
+                out = (pp[:n], mm[:n], mm[n:], pp[n:], ls, lp)
                 return out + ((self.baseline(x),) if self.baseline is not None else ())
 
         return Joint(net, baseline)
@@ -328,7 +333,7 @@ def _val_terms(joint, va: _Arrays | None, dev, ctx: Context) -> np.ndarray | Non
             n = len(va.p)
             sq = [((out[0] - p) ** 2).mean(1).sum(), ((out[1] - m) ** 2).mean(1).sum(), ((out[2] - m) ** 2).mean(1).sum(),
                   ((out[3] - p) ** 2).mean(1).sum()]
-            sq.append(((out[4] - m) ** 2).mean(1).sum() if len(out) > 4 else torch.tensor(0.0))
+            sq.append(((out[6] - m) ** 2).mean(1).sum() if len(out) > 6 else torch.tensor(0.0))
             sums[:5] = [float(v) for v in sq]
             sums[5] = n
     tot = ctx.all_sum(sums)

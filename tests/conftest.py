@@ -1,0 +1,130 @@
+"""Shared fixtures: a synthetic dataset store for the learning tests, a Ray head on loopback."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def write_synthetic_store(url: str, counts: dict, *, seed: int = 3, test_fraction: float = 0.2, failed_every: int = 0,
+                          all_failed: bool = False) -> None:
+    """A real store (the dataset module's own schema, writes and split) whose "drapes" are the
+    sewn garments placed round their bodies without simulating (``garment_ops.drape.placement``):
+    real parameters, materials, bodies, template topology and sketches, at a fraction of a
+    second per sample. The shape is a smooth function of (G, B), so it is learnable; the
+    material does not change it. ``failed_every`` k marks every k-th sample failed."""
+    from garment_ops.dataset import store as S
+    from garment_ops.dataset.config import from_dict
+    from garment_ops.dataset.specs import make_spec
+    from garment_ops.drape.placement import place, sew, weld_output
+    from garment_ops.patterns import params as P
+    from garment_ops.sketch import SketchConfig, render_sketch
+
+    n = max(counts.values())
+    cfg = from_dict({"garment_types": list(counts), "samples_per_type": n, "resolution": "coarse",
+                     "sketches_per_drape": 2, "sketch_size": 224, "seed": seed, "test_fraction": test_fraction,
+                     "store": url, "mlflow_uri": "off"})
+    S.prepare(cfg, url, "synthetic-test-store")
+    root = S.open_root(url, "r+")
+    scfg = SketchConfig(size=224)
+    for t, k in counts.items():
+        grp = root[t]
+        for i in range(n):
+            spec = make_spec(cfg, t, i)
+            if all_failed or i >= k or (failed_every and i % failed_every == failed_every - 1):
+                S.write_sample(grp, i, S.SampleRecord(S.FAILED, "penetration", spec.seed))
+                continue
+            sewn = sew(spec.sample)
+            x, _ = place(spec.sample, sewn, spec.body.verts)
+            verts, _ = weld_output(sewn, x)
+            faces = np.asarray(spec.sample.mesh.faces)
+            sk = np.stack([render_sketch(verts, faces, scfg, augment_seed=a) for a in spec.augment_seeds])
+            S.write_sample(grp, i, S.SampleRecord(
+                S.OK, "", spec.seed, P.to_vector(spec.sample.params), P.to_vector(spec.sample.material), spec.betas,
+                verts.astype(np.float32), np.asarray(spec.sample.mesh.uv, np.float32), sk))
+
+
+@pytest.fixture(scope="session")
+def learn_store(tmp_path_factory) -> str:
+    """40 skirts (every 10th failed) and 16 kimonos, synthetic drapes (see write_synthetic_store)."""
+    pytest.importorskip("zarr")
+    url = str(tmp_path_factory.mktemp("learn") / "synthetic.zarr")
+    write_synthetic_store(url, {"skirt": 40, "kimono": 16}, failed_every=10)
+    return url
+
+
+@pytest.fixture(scope="session")
+def failed_store(tmp_path_factory) -> str:
+    """A store whose every sample failed."""
+    pytest.importorskip("zarr")
+    url = str(tmp_path_factory.mktemp("learnfail") / "failed.zarr")
+    write_synthetic_store(url, {"skirt": 3}, all_failed=True)
+    return url
+
+
+@pytest.fixture(scope="module")
+def head():
+    """A blocking ``ray start --head`` in its own process group on loopback (its own temp dir
+    and free ports); killed (only it) at the end. Yields (dashboard URL, env for ray CLI calls)."""
+    pytest.importorskip("ray")
+    tmp = tempfile.mkdtemp(prefix="ghead", dir="/tmp")
+    gcs, dash = free_port(), free_port()
+    env = {**os.environ, "TMPDIR": tmp, "RAY_TMPDIR": tmp, "RAY_USAGE_STATS_ENABLED": "0",
+           "RAY_AUTH_MODE": "disabled", "MLFLOW_DISABLE_TELEMETRY": "true",
+           "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
+    env.pop("RAY_ADDRESS", None)
+    proc = subprocess.Popen(
+        [str(BIN / "ray"), "start", "--head", "--block", "--node-ip-address=127.0.0.1", f"--port={gcs}",
+         "--dashboard-host=127.0.0.1", f"--dashboard-port={dash}", "--num-cpus=2", f"--temp-dir={tmp}/ray",
+         "--disable-usage-stats", "--include-dashboard=true"],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+    )
+    url = f"http://127.0.0.1:{dash}"
+    t0 = time.monotonic()
+    while True:
+        try:
+            with urllib.request.urlopen(f"{url}/api/version", timeout=2) as r:
+                if r.status == 200:
+                    break
+        except OSError:
+            pass
+        if proc.poll() is not None or time.monotonic() - t0 > 120:
+            proc.kill()
+            pytest.fail("ray start --head did not come up")
+        time.sleep(1.0)
+    yield url, env
+    kill_group(proc)
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+def kill_group(proc: subprocess.Popen) -> None:
+    """Stop a process started with start_new_session=True and everything it started."""
+    for sig, wait in ((signal.SIGTERM, 10), (signal.SIGKILL, 10)):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        try:
+            proc.wait(wait)
+        except subprocess.TimeoutExpired:
+            pass
