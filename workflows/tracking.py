@@ -115,6 +115,8 @@ def _pyfunc_class():
             self.model = GarmentModel.load(context.artifacts[ARTIFACT])
 
         def predict(self, context, model_input, params=None):
+            if isinstance(model_input, dict):  # a named tensor input arrives as {"sketch": array}
+                model_input = model_input["sketch"]
             x = np.asarray(model_input, np.float32)
             z = self.model.encode_sketch(x)
             preds = self.model.decode(z)

@@ -1,0 +1,210 @@
+"""Training on Ray Train with MLflow, as users run it: ``garment train`` (embedded Ray),
+resume after a killed run, ``garment evaluate`` from the registry, retraining that promotes
+only a better model, ``ray job submit`` against a loopback head, and one-line errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("ray")
+pytest.importorskip("torch")
+mlflow = pytest.importorskip("mlflow")
+
+from conftest import BIN, REPO, kill_group  # noqa: E402
+
+SMALL_MODEL = {"s2l_width": 128, "n_pca": 30}
+
+
+def env_for(tmp: str) -> dict:
+    env = {**os.environ, "TMPDIR": tmp, "RAY_TMPDIR": tmp, "RAY_USAGE_STATS_ENABLED": "0",
+           "MLFLOW_DISABLE_TELEMETRY": "true", "PYTHONPATH": str(REPO)}
+    env.pop("RAY_ADDRESS", None)
+    return env
+
+
+@pytest.fixture()
+def rtmp():
+    d = tempfile.mkdtemp(prefix="gtr", dir="/tmp")  # short: Ray's socket paths are length-limited
+    yield d
+    shutil.rmtree(d, ignore_errors=True)
+
+
+def write_config(path: Path, store: str, root: Path, **kw) -> Path:
+    cfg = {"store": store, "garment_types": ["skirt"], "epochs": 4, "batch_size": 16, "style_epochs": 5,
+           "patience": 0, "model": SMALL_MODEL, "mlflow_uri": f"sqlite:///{root / 'mlflow.db'}",
+           "storage_path": str(root / "runs"), "name": "t"}
+    cfg.update(kw)
+    path.write_text(json.dumps(cfg))
+    return path
+
+
+def run(args: list[str], tmp: str, timeout: int = 400, module: str = "garment_ops.cli") -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", module] + args, env=env_for(tmp), cwd=tmp, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_garment_train_logs_registers_and_the_model_comes_back_the_same(learn_store, tmp_path, rtmp):
+    cfg = write_config(tmp_path / "t.json", learn_store, tmp_path)
+    r = run(["train", "--config", str(cfg), "--json"], rtmp)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-4000:]
+    rep = json.loads(r.stdout[r.stdout.index("{"):])
+    t = rep["types"]["skirt"]
+    assert t["epochs_run"] == 4 and t["registered"] == {"name": "garment-skirt", "version": "1"}
+    assert "epoch 4/4" in r.stdout + r.stderr  # progress lines with losses and ETA
+    assert "ETA" in r.stdout + r.stderr
+    ev = t["evaluation"]
+    assert ev["n"] > 0 and set(ev["sketch"]) >= {"mesh_vert_pct", "garment_params_pct", "body_betas_pct"}
+
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    client = mlflow.tracking.MlflowClient(uri, registry_uri=uri)
+    run_ = client.get_run(t["mlflow_run_id"])
+    assert run_.data.params["epochs"] == "4" and run_.data.params["data.store"] == learn_store
+    assert run_.data.params["model.feature"] == "hog"
+    for key in ("train_loss", "val_m_from_s", "train_p_from_p", "lr", "seconds"):
+        hist = client.get_metric_history(run_.info.run_id, key)
+        assert sorted(m.step for m in hist) == [1, 2, 3, 4], key
+    assert "test.sketch.mesh_vert_pct" in run_.data.metrics and "test.baseline.direct_s2m.mesh_vert_pct" in run_.data.metrics
+    arts = {a.path for a in client.list_artifacts(run_.info.run_id)}
+    assert {"evaluation.json", "history.json", "plots"} <= arts
+    plots = {Path(a.path).name for a in client.list_artifacts(run_.info.run_id, "plots")}
+    assert {"skirt_loss_curves.png", "skirt_error_histograms.png", "skirt_interpolation.png", "skirt_style_vs_hog.png"} <= plots
+    mv = client.get_model_version_by_alias("garment-skirt", "candidate")
+    assert str(mv.version) == "1"
+
+    # the registered model gives exactly the outputs of the model before logging
+    from garment_ops.learn.data import index_store, read_samples
+    from garment_ops.learn.model import GarmentModel
+    from workflows import tracking as T
+
+    before = GarmentModel.load(t["model_dir"])
+    d, version = T.download_model(uri, "skirt", "candidate")
+    after = GarmentModel.load(d)
+    idx = index_store(learn_store, "skirt")
+    s = read_samples(learn_store, "skirt", idx.test)
+    assert np.array_equal(before.encode_sketch(s.sketches[:, 0]), after.encode_sketch(s.sketches[:, 0]))
+    assert np.array_equal(before.from_params(s.params, s.material, s.betas), after.from_params(s.params, s.material, s.betas))
+    pyf = mlflow.pyfunc.load_model("models:/garment-skirt@candidate")
+    out = pyf.predict(s.sketches[:, 0].astype(np.float32) / 255.0)
+    ref = before.decode(before.encode_sketch(s.sketches[:, 0]))
+    np.testing.assert_allclose(out["verts"], np.stack([p.verts for p in ref]), atol=1e-6)
+    assert out["params"].shape == (len(s), 11) and out["betas"].shape == (len(s), 10)
+
+    # garment evaluate takes the registered model and prints the JSON Table 1
+    e = run(["evaluate", "--store", learn_store, "--mlflow-uri", uri, "--alias", "candidate", "--json"], rtmp)
+    assert e.returncode == 0, e.stderr[-3000:]
+    table = json.loads(e.stdout)
+    row = table["skirt"]
+    for part in ("sketch", "params"):
+        assert set(row[part]) >= {"mesh_pca_pct", "mesh_vert_pct", "body_betas_pct", "body_vert_pct",
+                                  "garment_params_pct", "mesh_vert_mm"}
+    assert set(row["baselines"]) == {"nearest_neighbour", "direct_s2m"}
+    assert row["sketch"] == pytest.approx(ev["sketch"])
+    txt = run(["evaluate", "--store", learn_store, "--model", t["model_dir"]], rtmp)
+    assert txt.returncode == 0 and "Table 1 (test split)" in txt.stdout and "nearest neighbour" in txt.stdout
+
+
+def test_a_killed_training_run_resumes_from_its_last_checkpoint(learn_store, tmp_path, rtmp):
+    cfg = write_config(tmp_path / "r.json", learn_store, tmp_path, epochs=150, style_epochs=2, mlflow_uri="off")
+    cmd = [sys.executable, "-m", "workflows.train", "--config", str(cfg)]
+    proc = subprocess.Popen(cmd, env=env_for(rtmp), cwd=rtmp, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    runs = tmp_path / "runs"
+    t0 = time.monotonic()
+    try:
+        while not list(runs.glob("*/checkpoint_*")):
+            assert proc.poll() is None, "training ended before a checkpoint was written"
+            assert time.monotonic() - t0 < 300, "no checkpoint within 300 s"
+            time.sleep(0.5)
+        time.sleep(3.0)  # a few more epochs
+    finally:
+        kill_group(proc)  # SIGTERM, then SIGKILL: the driver, its Ray and the Train workers
+    folders = [p for p in runs.iterdir() if p.is_dir()]
+    assert len(folders) == 1 and not (folders[0] / "garment_done.json").exists()
+    r = subprocess.run(cmd + ["--json"], env=env_for(rtmp), cwd=rtmp, capture_output=True, text=True, timeout=600)
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-4000:]
+    assert "resumed after epoch" in out
+    resumed_at = int(out.split("resumed after epoch ")[1].split()[0])
+    assert 1 <= resumed_at < 150
+    rep = json.loads(r.stdout[r.stdout.index("{"):])
+    assert rep["types"]["skirt"]["resumed"] and rep["types"]["skirt"]["epochs_run"] == 150
+    assert (folders[0] / "garment_done.json").exists()
+    assert [p for p in runs.iterdir() if p.is_dir()] == folders  # the same run folder, continued
+
+
+def test_retraining_promotes_only_a_better_model(learn_store, tmp_path, rtmp):
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    bad = write_config(tmp_path / "bad.json", learn_store, tmp_path, epochs=1, lr=1e-7, style_epochs=1, baseline=False)
+    good = write_config(tmp_path / "good.json", learn_store, tmp_path, epochs=60, style_epochs=1, baseline=False)
+
+    def retrain(cfg):
+        r = run(["--config", str(cfg), "--json"], rtmp, module="workflows.retrain")
+        assert r.returncode == 0, (r.stdout + r.stderr)[-4000:]
+        return json.loads(r.stdout[r.stdout.index("{"):])["skirt"]
+
+    first = retrain(bad)  # nothing in production yet: the first model is promoted
+    assert first["promoted"] and first["previous_production"] is None
+    second = retrain(good)
+    assert second["promoted"] and second["previous_production"] == first["version"]
+    assert second["candidate_error"] < second["production_error"]
+    third = retrain(bad)
+    assert not third["promoted"] and third["candidate_error"] >= third["production_error"]
+    client = mlflow.tracking.MlflowClient(uri, registry_uri=uri)
+    prod = client.get_model_version_by_alias("garment-skirt", "production")
+    assert str(prod.version) == second["version"]
+    assert str(client.get_model_version_by_alias("garment-skirt", "candidate").version) == third["version"]
+    tags3 = client.get_model_version("garment-skirt", third["version"]).tags
+    assert tags3["retrain_decision"].startswith("kept out: test mesh_vert_pct")
+    tags1 = client.get_model_version("garment-skirt", first["version"]).tags
+    assert tags1["replaced_by"] == second["version"] and "production_until" in tags1
+    # rollback: move the alias back by hand
+    r = run(["--mlflow-uri", uri, "--promote", f"skirt={first['version']}"], rtmp, module="workflows.retrain")
+    assert r.returncode == 0, r.stderr
+    assert str(client.get_model_version_by_alias("garment-skirt", "production").version) == first["version"]
+
+
+def test_ray_job_submit_trains_against_a_loopback_head(head, learn_store, tmp_path):
+    url, env = head
+    cfg = write_config(tmp_path / "job.json", learn_store, tmp_path, epochs=3, style_epochs=2, workers=2)
+    r = subprocess.run(
+        [str(BIN / "ray"), "job", "submit", "--address", url, "--working-dir", str(REPO), "--",
+         "python", "-m", "workflows.train", "--config", str(cfg)],
+        env=env, cwd=REPO, capture_output=True, text=True, timeout=600)
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-4000:]
+    assert "succeeded" in out and "training finished" in out
+    assert "2 worker(s)" in out and "epoch 3/3" in out
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    client = mlflow.tracking.MlflowClient(uri, registry_uri=uri)
+    assert str(client.get_model_version_by_alias("garment-skirt", "candidate").version) == "1"
+
+
+@pytest.mark.parametrize("case", ["missing_store", "no_ok_samples", "type_not_in_store", "bad_value", "unknown_key",
+                                  "not_a_mapping"])
+def test_bad_training_input_is_one_clear_line(case, learn_store, failed_store, tmp_path, rtmp):
+    kw = {"missing_store": {"store": str(tmp_path / "none.zarr")}, "no_ok_samples": {"store": failed_store},
+          "type_not_in_store": {"garment_types": ["shirt"]}, "bad_value": {"batch_size": 1},
+          "unknown_key": {"epochz": 3}}.get(case, {})
+    cfg = write_config(tmp_path / "c.json", learn_store, tmp_path, **kw)
+    if case == "not_a_mapping":
+        cfg.write_text("[1, 2, 3]")
+    r = run(["train", "--config", str(cfg)], rtmp, timeout=120)
+    assert r.returncode == 2, r.stdout + r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("garment train: error:"), r.stderr
+    assert "Traceback" not in r.stderr
+    expect = {"missing_store": "no dataset store", "no_ok_samples": "no ok skirt samples",
+              "type_not_in_store": "no 'shirt' samples", "bad_value": "batch_size", "unknown_key": "epochz",
+              "not_a_mapping": "mapping"}[case]
+    assert expect in lines[0]
+    assert not (tmp_path / "runs").exists()  # nothing was started
