@@ -8,7 +8,7 @@ COPY garment_ops ./garment_ops
 COPY workflows ./workflows
 COPY configs ./configs
 # the project with the simulator, the sketcher and the workflow stack; s3fs for s3:// stores
-RUN pip install --no-cache-dir ".[drape,sketch,workflow]" "s3fs>=2024.6"
+RUN pip install --no-cache-dir ".[drape,sketch,workflow,learn]" "s3fs>=2024.6"
 # compile Warp's kernels once into the image, so a fresh worker is warm in seconds; Warp's
 # cache key includes -march=native, so build on the workers' CPU family (else each worker
 # process compiles once, ~20-40 s, on its first sample)

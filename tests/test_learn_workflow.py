@@ -195,7 +195,8 @@ def test_bad_training_input_is_one_clear_line(case, learn_store, failed_store, t
     kw = {"missing_store": {"store": str(tmp_path / "none.zarr")}, "no_ok_samples": {"store": failed_store},
           "type_not_in_store": {"garment_types": ["shirt"]}, "bad_value": {"batch_size": 1},
           "unknown_key": {"epochz": 3}}.get(case, {})
-    cfg = write_config(tmp_path / "c.json", learn_store, tmp_path, **kw)
+    store = kw.pop("store", learn_store)
+    cfg = write_config(tmp_path / "c.json", store, tmp_path, **kw)
     if case == "not_a_mapping":
         cfg.write_text("[1, 2, 3]")
     r = run(["train", "--config", str(cfg)], rtmp, timeout=120)
