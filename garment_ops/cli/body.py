@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from garment_ops.errors import GarmentError, ParameterError
+from .common import seed_arg
 
 
 def register(subparsers) -> None:
@@ -28,7 +29,7 @@ def register(subparsers) -> None:
             "(--betas 0.5,0,... or --betas -1 0 ...; write --betas=-1,0,... when the first is negative)"
         ),
     )
-    src.add_argument("--seed", type=int, metavar="N", help="sample the betas with numpy's default_rng(N)")
+    src.add_argument("--seed", type=seed_arg, metavar="N", help="sample the betas with numpy's default_rng(N)")
     p.add_argument("--out", required=True, metavar="FILE.obj", help="where to write the mesh")
     p.add_argument("--json", action="store_true", help="print a JSON object instead of a summary")
     p.set_defaults(handler=run)

@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 
 from garment_ops.errors import GarmentError
+from .common import seed_arg
 
 
 def register(subparsers) -> None:
@@ -21,7 +22,7 @@ def register(subparsers) -> None:
         "patterns (SVG, DXF, JSON), flat template meshes and preview pictures into OUT.",
     )
     p.add_argument("--out", default="out/demo", metavar="DIR", help="output folder (default: out/demo)")
-    p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the body and the garments (default 0)")
+    p.add_argument("--seed", type=seed_arg, default=0, metavar="N", help="seed of the body and the garments (default 0)")
     p.add_argument("--resolution", choices=("coarse", "default"), default="default")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=run)

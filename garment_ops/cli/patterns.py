@@ -9,6 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from garment_ops.errors import GarmentError, ParameterError
+from garment_ops.limits import clip
+from .common import seed_arg
 
 TYPES = ("shirt", "skirt", "kimono")
 
@@ -19,7 +21,7 @@ TYPES = ("shirt", "skirt", "kimono")
 def add_sample_args(p: argparse.ArgumentParser) -> None:
     """--seed | --params, --betas | --body-seed, --material, --resolution."""
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--seed", type=int, metavar="N", help="draw garment parameters and material from seed N")
+    src.add_argument("--seed", type=seed_arg, metavar="N", help="draw garment parameters and material from seed N")
     src.add_argument(
         "--params", metavar="FILE.json",
         help="garment parameters: a JSON object {name: value} (missing names take defaults), "
@@ -30,7 +32,7 @@ def add_sample_args(p: argparse.ArgumentParser) -> None:
         "--betas", nargs="+", metavar="B",
         help="body shape: 10 coordinates, comma- or space-separated (--betas=-1,0,... when the first is negative)",
     )
-    body.add_argument("--body-seed", type=int, metavar="N", help="sample the body shape from seed N")
+    body.add_argument("--body-seed", type=seed_arg, metavar="N", help="sample the body shape from seed N")
     p.add_argument(
         "--material", metavar="stretch=V,bend=V,shear=V",
         help="material values (any subset; others default, or come from --seed/--params)",
@@ -39,23 +41,15 @@ def add_sample_args(p: argparse.ArgumentParser) -> None:
 
 
 def _read_json(path: str) -> Any:
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except FileNotFoundError:
-        raise GarmentError(f"--params: no such file: {path}") from None
-    except OSError as exc:
-        raise GarmentError(f"--params: cannot read {path}: {exc.strerror or exc}") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise GarmentError(f"--params: {path} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    from garment_ops.inputs import parse_json, read_text
+
+    return parse_json(read_text(path, "--params"), "--params", path)
 
 
 def _values(section: Any, what: str) -> dict:
     """{name: number} from {name: number} or {name: {"value": number}}."""
     if not isinstance(section, dict):
-        raise ParameterError(f"{what} must be a JSON object of name: value")
+        raise ParameterError(f"{what} must be a JSON object of name: value, got a {type(section).__name__}")
     return {k: (v["value"] if isinstance(v, dict) and "value" in v else v) for k, v in section.items()}
 
 
@@ -66,12 +60,12 @@ def parse_material(text: str | None) -> dict:
     out = {}
     for item in text.split(","):
         if "=" not in item:
-            raise ParameterError(f"--material: expected name=value, got {item.strip()!r}")
+            raise ParameterError(f"--material: expected name=value, got {clip(item.strip())}")
         k, v = (s.strip() for s in item.split("=", 1))
         try:
             out[k] = float(v)
         except ValueError:
-            raise ParameterError(f"--material: {k} = {v!r} is not a number") from None
+            raise ParameterError(f"--material: {clip(k)} = {clip(v)} is not a number") from None
     return out
 
 
@@ -114,7 +108,7 @@ def sample_from_args(garment_type: str, args: argparse.Namespace, body=None):
         data = _read_json(args.params)
         if isinstance(data, dict) and "parameters" in data:
             if data.get("garment_type") not in (None, garment_type):
-                raise GarmentError(f"--params: {args.params} describes a {data['garment_type']}, not a {garment_type}")
+                raise GarmentError(f"--params: {args.params} describes a {clip(data['garment_type'])}, not a {garment_type}")
             material = _values(data.get("material", {}), "material")
             data = data["parameters"]
         params = P.from_dict(g.params_cls, _values(data, "--params"), partial=True)

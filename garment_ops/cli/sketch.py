@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .common import seed_arg
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -22,7 +24,7 @@ def register(subparsers) -> None:
     r = sub.add_parser("render", help="render a triangle mesh (e.g. drape.obj) as a sketch PNG")
     r.add_argument("mesh", type=Path, metavar="MESH", help="triangle mesh (OBJ, PLY, STL, ...), z up, front facing -y")
     r.add_argument("--out", type=Path, required=True, help="output PNG")
-    r.add_argument("--augment", type=int, default=None, metavar="SEED", help="seeded hand-made look")
+    r.add_argument("--augment", type=seed_arg, default=None, metavar="SEED", help="seeded hand-made look")
     r.add_argument("--size", type=int, default=224, help="image side in pixels (default 224)")
     r.add_argument("--line-width", type=float, default=None, help="line width in pixels (default 2)")
     r.add_argument("--json", action="store_true", help="print a JSON summary")

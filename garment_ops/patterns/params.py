@@ -20,6 +20,7 @@ from typing import Any, Mapping, TypeVar
 import numpy as np
 
 from garment_ops.errors import ParameterError
+from garment_ops.limits import clip, echo_names
 
 T = TypeVar("T")
 
@@ -117,7 +118,7 @@ def validate(p: Any) -> None:
     for s in specs(type(p)):
         v = getattr(p, s.name)
         if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
-            raise ParameterError(f"{type(p).__name__}.{s.name} must be a number, got {v!r}")
+            raise ParameterError(f"{type(p).__name__}.{s.name} must be a number, got {clip(v)}")
         v = float(v)
         if not math.isfinite(v):
             raise ParameterError(f"{s.name} = {v} is not a finite number (range [{s.low:g}, {s.high:g}] {s.unit})")
@@ -141,7 +142,7 @@ def from_dict(cls: type[T], values: Mapping[str, Any], *, partial: bool = False)
     unknown = [k for k in values if k not in known]
     if unknown:
         raise ParameterError(
-            f"unknown {cls.__name__} parameter(s) {', '.join(map(repr, unknown))}; known: {', '.join(known)}"
+            f"unknown {cls.__name__} parameter(s) {echo_names(unknown)}; known: {', '.join(known)}"
         )
     missing = [k for k in known if k not in values]
     if missing and not partial:
@@ -151,7 +152,7 @@ def from_dict(cls: type[T], values: Mapping[str, Any], *, partial: bool = False)
         if k in values:
             v = values[k]
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
-                raise ParameterError(f"{k} must be a number, got {v!r}")
+                raise ParameterError(f"{k} must be a number, got {clip(v)}")
             kwargs[k] = float(v)
     obj = cls(**kwargs)
     validate(obj)
