@@ -120,6 +120,13 @@ def _hog(args: argparse.Namespace) -> int:
     from garment_ops.cli import emit
     from garment_ops.sketch import hog_descriptor, load_png
 
+    from garment_ops.limits import MAX_SKETCH_SIDE
+    from garment_ops.sketch.io import SketchImageError, open_image
+
+    w, h = open_image(args.image).size
+    if max(w, h) > MAX_SKETCH_SIDE:
+        raise SketchImageError(f"{args.image} is {w}x{h} px; a sketch has at most {MAX_SKETCH_SIDE} px a side "
+                               "(garment sketch normalize brings a drawing to sketch size)")
     img = load_png(args.image)
     d = hog_descriptor(img)
     payload = {

@@ -7,10 +7,12 @@ ranges of the seeded augmentation. ``dataclasses.asdict(config)`` is plain JSON.
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 from garment_ops.errors import GarmentError
+from garment_ops.limits import MAX_SKETCH_SIDE
 
 __all__ = ["AugmentConfig", "SketchConfig"]
 
@@ -90,8 +92,8 @@ class SketchConfig:
     """Ranges for ``augment_seed`` rendering."""
 
     def __post_init__(self) -> None:
-        if not (16 <= int(self.size) <= 4096):
-            raise GarmentError(f"sketch size must be in [16, 4096] px, got {self.size}")
+        if isinstance(self.size, bool) or not isinstance(self.size, numbers.Integral) or not (16 <= int(self.size) <= MAX_SKETCH_SIDE):
+            raise GarmentError(f"sketch size must be an integer in [16, {MAX_SKETCH_SIDE}] px, got {self.size!r}")
         if not (0.1 <= self.line_width <= 32):
             raise GarmentError(f"line width must be in [0.1, 32] px, got {self.line_width}")
         if not (0.1 <= self.fill <= 1.0):

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from garment_ops.errors import GarmentError
+from garment_ops.limits import MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS
 
 __all__ = ["SketchImageError", "to_uint8", "save_png", "load_png", "open_image"]
 
@@ -38,7 +39,14 @@ def save_png(img: np.ndarray, path: str | Path) -> Path:
 
 
 def open_image(path: str | Path):
-    """Open an image file with PIL, or raise :class:`SketchImageError`."""
+    """Open an image file with PIL, or raise :class:`SketchImageError`.
+
+    The file size (:data:`~garment_ops.limits.MAX_IMAGE_BYTES`) and the pixel
+    count its header claims (:data:`~garment_ops.limits.MAX_IMAGE_PIXELS`) are
+    checked before any pixel is decoded, so a decompression bomb costs nothing.
+    """
+    import warnings
+
     from PIL import Image, UnidentifiedImageError
 
     path = Path(path)
@@ -46,11 +54,24 @@ def open_image(path: str | Path):
         raise SketchImageError(f"no such file: {path}")
     if path.is_dir():
         raise SketchImageError(f"{path} is a directory, not an image")
+    size = path.stat().st_size
+    if size > MAX_IMAGE_BYTES:
+        raise SketchImageError(f"{path} is {size / 2**20:.0f} MiB, more than the {MAX_IMAGE_BYTES // 2**20} MiB accepted")
+    too_large = f"{path} is larger than the {MAX_IMAGE_PIXELS / 1e6:.0f} megapixels accepted"
     try:
-        im = Image.open(path)
-        im.load()
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            im = Image.open(path)  # reads the header only
+            w, h = im.size
+            claimed = w * h
+            if claimed <= MAX_IMAGE_PIXELS:
+                im.load()
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning):
+        raise SketchImageError(too_large) from None
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError, EOFError) as exc:
         raise SketchImageError(f"{path} is not a readable image (PNG or JPEG expected): {exc.__class__.__name__}") from None
+    if claimed > MAX_IMAGE_PIXELS:
+        raise SketchImageError(f"{path} is {w}x{h} px, more than the {MAX_IMAGE_PIXELS / 1e6:.0f} megapixels accepted")
     return im
 
 
