@@ -10,4 +10,5 @@ class ParameterError(GarmentError):
 
 
 class MeshError(GarmentError):
-    """A mesh is broken: wrong shapes, NaNs, degenerate or non-manifold."""
+    """A mesh is broken: wrong shapes or indices, non-finite or out-of-bound
+    coordinates, too large, or degenerate (the rule: :func:`garment_ops.io.check_mesh`)."""

@@ -54,25 +54,9 @@ def _config(args):
 
 
 def _load_mesh(path: Path):
-    import numpy as np
+    from garment_ops.io import read_mesh
 
-    from garment_ops.errors import MeshError
-
-    if not path.exists():
-        raise MeshError(f"no such mesh file: {path}")
-    if path.is_dir():
-        raise MeshError(f"{path} is a directory, not a mesh")
-    import trimesh
-
-    try:
-        mesh = trimesh.load(str(path), force="mesh", process=False)
-    except Exception as exc:  # trimesh raises many types for unreadable files
-        raise MeshError(f"cannot read {path} as a triangle mesh: {exc}") from None
-    faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))))
-    verts = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))))
-    if len(faces) == 0 or len(verts) < 3:
-        raise MeshError(f"{path} holds no triangles")
-    return verts, faces
+    return read_mesh(path)
 
 
 def _render(args: argparse.Namespace) -> int:

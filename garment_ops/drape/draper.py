@@ -137,6 +137,9 @@ def _body_arrays(body) -> tuple[np.ndarray, np.ndarray]:
         raise MeshError("body verts contain NaN or inf")
     if f.min() < 0 or f.max() >= len(v):
         raise MeshError("body faces index vertices that do not exist")
+    from garment_ops.io import check_mesh
+
+    v, f = check_mesh(v, f, "body")  # the one mesh rule: bounded coordinates, not degenerate
     area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
     if area.sum() <= 1e-6:
         raise MeshError("body mesh has no area")

@@ -57,24 +57,13 @@ class Curvature:
 def check_mesh(verts: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Validate and convert a triangle mesh; raise :class:`MeshError` if broken.
 
-    verts: (n, 3) finite floats; faces: (m, 3) integer indices into verts.
-    Returns float64 verts and int64 faces.
+    The project's one rule, :func:`garment_ops.io.check_mesh` (shapes, indices,
+    finite coordinates within the limits, not degenerate). Returns float64
+    verts and int64 faces.
     """
-    v = np.asarray(verts, dtype=np.float64)
-    f = np.asarray(faces)
-    if v.ndim != 2 or v.shape[1] != 3 or len(v) < 3:
-        raise MeshError(f"vertices must have shape (n>=3, 3), got {v.shape}")
-    if f.ndim != 2 or f.shape[1] != 3 or len(f) < 1:
-        raise MeshError(f"faces must be a non-empty (m, 3) array of triangles, got {f.shape}")
-    if not np.issubdtype(f.dtype, np.integer):
-        if not np.all(np.equal(np.mod(f, 1), 0)):
-            raise MeshError("face indices must be integers")
-    f = f.astype(np.int64)
-    if f.min() < 0 or f.max() >= len(v):
-        raise MeshError(f"face indices must lie in [0, {len(v) - 1}]")
-    if not np.all(np.isfinite(v)):
-        raise MeshError("vertices contain NaN or infinite coordinates")
-    return v, f
+    from garment_ops.io import check_mesh as _check
+
+    return _check(verts, faces)
 
 
 def face_normals(verts: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
