@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from garment_ops.errors import GarmentError
+from garment_ops.limits import MAX_SAMPLES_PER_TYPE, MAX_SEED, MAX_TIME_BUDGET_S, MAX_WORKERS, check_number, clip, echo_names
 
 TYPES = ("shirt", "skirt", "kimono")
 
@@ -78,40 +79,50 @@ class BuildConfig:
 
     # ------------------------------------------------------------------ checks
     def __post_init__(self) -> None:
+        """Every field type- and range-checked (GarmentError naming the field)."""
+        if isinstance(self.garment_types, (str, bytes)) or not isinstance(self.garment_types, (list, tuple)):
+            raise GarmentError(f"garment_types must be a list out of {', '.join(TYPES)}, got {clip(self.garment_types)}")
         types = tuple(self.garment_types)
         object.__setattr__(self, "garment_types", types)
-        if not types or len(set(types)) != len(types) or any(t not in TYPES for t in types):
-            raise GarmentError(f"garment_types must be distinct names out of {', '.join(TYPES)}, got {list(types)}")
-        _int(self.samples_per_type, "samples_per_type", 1)
+        if not types or len(set(map(repr, types))) != len(types) or any(t not in TYPES for t in types):
+            raise GarmentError(f"garment_types must be distinct names out of {', '.join(TYPES)}, got {clip(list(types))}")
+        _str(self.name, "name")
+        _int(self.samples_per_type, "samples_per_type", 1, MAX_SAMPLES_PER_TYPE)
+        if not isinstance(self.body, BodySampling):
+            raise GarmentError("body must be a mapping {mode, scale}")
         if self.body.mode not in ("shape_space", "mean"):
-            raise GarmentError(f"body.mode must be 'shape_space' or 'mean', got {self.body.mode!r}")
-        if not (0.0 < float(self.body.scale) <= 1.0):
-            raise GarmentError(f"body.scale must be in (0, 1], got {self.body.scale}")
+            raise GarmentError(f"body.mode must be 'shape_space' or 'mean', got {clip(self.body.mode)}")
+        _num(self.body.scale, "body.scale", 0.0, 1.0, low_open=True)
         if self.resolution not in ("coarse", "default"):
-            raise GarmentError(f"resolution must be 'coarse' or 'default', got {self.resolution!r}")
+            raise GarmentError(f"resolution must be 'coarse' or 'default', got {clip(self.resolution)}")
         _int(self.sketches_per_drape, "sketches_per_drape", 1, 16)
         _int(self.sketch_size, "sketch_size", 16, 1024)
-        if not (0.0 <= float(self.test_fraction) < 1.0):
+        _num(self.test_fraction, "test_fraction", 0.0, 1.0)
+        if self.test_fraction >= 1.0:
             raise GarmentError(f"test_fraction must be in [0, 1), got {self.test_fraction}")
-        _int(self.seed, "seed", 0)
-        if not isinstance(self.store, str) or not self.store:
-            raise GarmentError("store must be a path or URL")
-        if not (isinstance(self.time_budget_s, (int, float)) and math.isfinite(self.time_budget_s) and self.time_budget_s > 0):
-            raise GarmentError(f"time_budget_s must be a positive number of seconds, got {self.time_budget_s}")
+        _int(self.seed, "seed", 0, MAX_SEED)
+        _str(self.store, "store (a path or URL)")
+        if not isinstance(self.storage_options, dict):
+            raise GarmentError("storage_options must be a mapping")
+        if self.mlflow_uri is not None:
+            _str(self.mlflow_uri, "mlflow_uri", empty=True)
+        _str(self.mlflow_experiment, "mlflow_experiment")
+        _num(self.time_budget_s, "time_budget_s (CPU seconds)", 0.0, MAX_TIME_BUDGET_S, low_open=True)
+        if not isinstance(self.retry_gentler, bool):
+            raise GarmentError(f"retry_gentler must be true or false, got {clip(self.retry_gentler)}")
         _int(self.max_task_retries, "max_task_retries", 0, 100)
-        if self.hard_timeout_s is not None and not (isinstance(self.hard_timeout_s, (int, float))
-                                                    and math.isfinite(self.hard_timeout_s) and self.hard_timeout_s > 0):
-            raise GarmentError(f"hard_timeout_s must be a positive number of seconds or null, got {self.hard_timeout_s}")
+        if self.hard_timeout_s is not None:
+            _num(self.hard_timeout_s, "hard_timeout_s (seconds, or null)", 0.0, MAX_TIME_BUDGET_S, low_open=True)
         if self.workers is not None:
-            _int(self.workers, "workers", 1)
-        if not self.progress_interval_s > 0:
-            raise GarmentError("progress_interval_s must be positive")
-        from garment_ops.drape.draper import DrapeSettings  # noqa: PLC0415 (pure, no kernels)
+            _int(self.workers, "workers", 1, MAX_WORKERS)
+        _num(self.progress_interval_s, "progress_interval_s", 0.0, MAX_TIME_BUDGET_S, low_open=True)
+        if not isinstance(self.drape, dict):
+            raise GarmentError("drape must be a mapping of DrapeSettings overrides")
+        if "budget_s" in self.drape:
+            raise GarmentError("drape.budget_s cannot be set: the budget is time_budget_s")
+        from garment_ops.drape.draper import settings_with  # noqa: PLC0415 (pure, no kernels)
 
-        known = {f.name for f in dataclasses.fields(DrapeSettings)} - {"budget_s"}
-        bad = [k for k in self.drape if k not in known]
-        if bad:
-            raise GarmentError(f"unknown drape setting(s) {bad}; known: {', '.join(sorted(known))} (the budget is time_budget_s)")
+        settings_with(self.drape)  # names, types and ranges, like every other field
 
     # ------------------------------------------------------------------ views
     def to_dict(self) -> dict:
@@ -133,17 +144,26 @@ class BuildConfig:
 def _int(v: Any, name: str, low: int, high: int | None = None) -> None:
     if isinstance(v, bool) or not isinstance(v, int) or v < low or (high is not None and v > high):
         rng = f">= {low}" if high is None else f"in [{low}, {high}]"
-        raise GarmentError(f"{name} must be an integer {rng}, got {v!r}")
+        raise GarmentError(f"{name} must be an integer {rng}, got {clip(v)}")
+
+
+def _num(v: Any, name: str, low: float, high: float, low_open: bool = False) -> None:
+    check_number(v, name, low, high, low_open=low_open)
+
+
+def _str(v: Any, name: str, empty: bool = False) -> None:
+    if not isinstance(v, str) or (not v and not empty):
+        raise GarmentError(f"{name} must be a non-empty string, got {clip(v)}")
 
 
 def from_dict(data: Mapping[str, Any]) -> BuildConfig:
     """A :class:`BuildConfig` from a mapping; unknown keys are an error."""
     if not isinstance(data, Mapping):
-        raise GarmentError("a build config must be a mapping of field: value")
+        raise GarmentError(f"a build config must be a mapping of field: value, got a {type(data).__name__}")
     known = {f.name for f in dataclasses.fields(BuildConfig)}
-    unknown = sorted(set(data) - known)
+    unknown = sorted(str(k) for k in data if k not in known)
     if unknown:
-        raise GarmentError(f"unknown config field(s) {unknown}; known: {', '.join(sorted(known))}")
+        raise GarmentError(f"unknown config field(s) {echo_names(unknown)}; known: {', '.join(sorted(known))}")
     kw = dict(data)
     if "body" in kw:
         b = kw["body"]
@@ -151,13 +171,13 @@ def from_dict(data: Mapping[str, Any]) -> BuildConfig:
             b = {"mode": b}
         if not isinstance(b, Mapping):
             raise GarmentError("body must be a mapping {mode, scale}")
-        bad = sorted(set(b) - {"mode", "scale"})
+        bad = sorted(map(str, set(b) - {"mode", "scale"}))
         if bad:
-            raise GarmentError(f"unknown body field(s) {bad}; known: mode, scale")
+            raise GarmentError(f"unknown body field(s) {echo_names(bad)}; known: mode, scale")
         kw["body"] = BodySampling(**b)
     if "garment_types" in kw and isinstance(kw["garment_types"], str):
         kw["garment_types"] = [t.strip() for t in kw["garment_types"].split(",")]
-    if "garment_types" in kw:
+    if isinstance(kw.get("garment_types"), list):
         kw["garment_types"] = tuple(kw["garment_types"])
     for k in ("drape", "storage_options"):
         if kw.get(k) is None:
@@ -172,29 +192,33 @@ def from_dict(data: Mapping[str, Any]) -> BuildConfig:
         raise GarmentError(f"bad build config: {exc}") from None
 
 
+REQUIRED_FIELDS = ("samples_per_type", "store")
+"""Fields a config file must give (``store`` may come from ``--store`` instead):
+an empty file never starts a default 24,000-sample build."""
+
+
 def load_config(path: str | Path, **overrides) -> BuildConfig:
-    """Read a YAML (.yaml/.yml) or JSON config file; ``overrides`` that are not None replace fields."""
+    """Read a YAML (.yaml/.yml) or JSON config file; ``overrides`` that are not None replace fields.
+
+    The file must be a mapping holding :data:`REQUIRED_FIELDS`; its size,
+    encoding and nesting are bounded (:mod:`garment_ops.inputs`)."""
+    from garment_ops.inputs import parse_json, parse_yaml, read_text
+
     p = Path(path)
-    try:
-        text = p.read_text()
-    except FileNotFoundError:
-        raise GarmentError(f"no such config file: {p}") from None
-    except OSError as exc:
-        raise GarmentError(f"cannot read {p}: {exc.strerror or exc}") from None
+    text = read_text(p, "config")
     if p.suffix.lower() in (".yaml", ".yml"):
-        try:
-            import yaml
-        except ImportError:  # pragma: no cover - PyYAML comes with the workflow extra
-            raise GarmentError("YAML configs need PyYAML (pip install 'garment-ops[workflow]')") from None
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise GarmentError(f"{p} is not valid YAML: {exc}") from None
+        data = parse_yaml(text, "config", str(p))
     else:
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise GarmentError(f"{p} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    data = dict(data or {})
+        data = parse_json(text, "config", str(p))
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise GarmentError(f"config: {p} must be a mapping of field: value, got a {type(data).__name__}"
+                           f" (required: {', '.join(REQUIRED_FIELDS)})")
+    data = {str(k): v for k, v in data.items()}
     data.update({k: v for k, v in overrides.items() if v is not None})
+    missing = [k for k in REQUIRED_FIELDS if k not in data]
+    if missing:
+        raise GarmentError(f"config: {p} lacks required field(s) {', '.join(missing)}"
+                           f" (required: {', '.join(REQUIRED_FIELDS)}; see configs/tiny.yaml)")
     return from_dict(data)

@@ -63,7 +63,10 @@ class DrapeSettings:
     settle_motion_m: float = 0.004
     """Largest vertex displacement over the settle window, metres."""
     budget_s: float = 90.0
-    """Wall-clock budget of one attempt, seconds."""
+    """Budget of one attempt in CPU seconds of the simulating process (so a busy
+    machine does not change the outcome); the wall clock stops an attempt only at
+    ``WALL_FACTOR`` x this plus ``WALL_SLACK_S`` (a safety stop). Running out in any
+    phase ends the attempt with reason ``timeout``."""
     gap_m: float = 0.015
     """Distance of the placed cloth from the body, metres."""
     placement_clearance_m: float = 0.006
@@ -110,6 +113,9 @@ class DrapeSettings:
     drape_frames: int = 30
     """Frames of the soft drape phase."""
 
+    def __post_init__(self) -> None:
+        check_settings(self)
+
     def gentler(self) -> "DrapeSettings":
         """The retry setting: half the time step, two more iterations, longer budget."""
         return replace(
@@ -120,6 +126,78 @@ class DrapeSettings:
             budget_s=self.budget_s * 1.5,
             max_frames=int(self.max_frames * 1.5),
         )
+
+
+WALL_FACTOR = 4.0
+"""An attempt stops by the wall clock at WALL_FACTOR x its CPU budget + WALL_SLACK_S."""
+WALL_SLACK_S = 30.0
+
+SETTING_RANGES: dict = {
+    # name: (type, low, high, low excluded); type "int", "float", "bool" or "float?" (a number or None)
+    "fps": ("float", 1.0, 10_000.0, False),
+    "substeps": ("int", 1, 10_000, False),
+    "iterations": ("int", 1, 1_000, False),
+    "linear_iterations": ("int", 1, 1_000, False),
+    "min_frames": ("int", 0, 1_000_000, False),
+    "max_frames": ("int", 1, 1_000_000, False),
+    "settle_window": ("int", 1, 10_000, False),
+    "settle_mean_speed": ("float", 0.0, 100.0, True),
+    "settle_motion_m": ("float", 0.0, 10.0, True),
+    "budget_s": ("float", 0.0, 1.0e6, True),
+    "gap_m": ("float", 0.0, 1.0, False),
+    "placement_clearance_m": ("float", 0.0, 0.5, False),
+    "contact_ke": ("float", 0.0, 1.0e9, True),
+    "contact_kd": ("float", 0.0, 1.0e6, False),
+    "contact_mu": ("float", 0.0, 10.0, False),
+    "contact_gap_m": ("float", 0.0, 1.0, False),
+    "particle_radius_m": ("float", 0.0, 0.1, True),
+    "collide_every_step": ("bool", None, None, False),
+    "self_collision": ("bool", None, None, False),
+    "sew_stiffness": ("float", 0.0, 10.0, True),
+    "sew_damping": ("float", 0.0, 10.0, False),
+    "sew_speed": ("float", 0.0, 100.0, True),
+    "sew_close_m": ("float", 0.0, 1.0, True),
+    "sew_max_frames": ("int", 0, 1_000_000, False),
+    "drape_stretch": ("float?", 0.0, 1.0e6, True),
+    "drape_frames": ("int", 0, 1_000_000, False),
+}
+"""Type and range of every :class:`DrapeSettings` field (a build config's ``drape``
+overrides are checked against it; a test keeps it complete)."""
+
+
+def check_settings(s) -> None:
+    """Raise :class:`~garment_ops.errors.ParameterError` naming the first field of
+    ``s`` (a DrapeSettings) of the wrong type or out of its range."""
+    from garment_ops.errors import ParameterError
+    from garment_ops.limits import check_number, clip
+
+    for f in dataclasses.fields(s):
+        kind, low, high, low_open = SETTING_RANGES[f.name]
+        v = getattr(s, f.name)
+        what = f"drape setting {f.name}"
+        if kind == "bool":
+            if not isinstance(v, bool):
+                raise ParameterError(f"{what} must be true or false, got {clip(v)}")
+        elif kind == "float?" and v is None:
+            continue
+        else:
+            check_number(v, what, low, high, low_open=low_open, integer=kind == "int")
+    if s.min_frames > s.max_frames:
+        raise ParameterError(f"drape setting min_frames ({s.min_frames}) must not exceed max_frames ({s.max_frames})")
+
+
+def settings_with(overrides, base=None) -> "DrapeSettings":
+    """``base`` (default DrapeSettings()) with ``overrides`` {field: value}: unknown
+    names, wrong types and values out of range are a ParameterError."""
+    from garment_ops.errors import ParameterError
+    from garment_ops.limits import echo_names
+
+    base = base or DrapeSettings()
+    known = {f.name for f in dataclasses.fields(DrapeSettings)}
+    bad = [k for k in overrides if k not in known]
+    if bad:
+        raise ParameterError(f"unknown drape setting(s) {echo_names(bad)}; known: {', '.join(sorted(known))}")
+    return replace(base, **dict(overrides))
 
 
 def _body_arrays(body) -> tuple[np.ndarray, np.ndarray]:
