@@ -337,19 +337,39 @@ class _Stop(Exception):
 
 def run_build(config: BuildConfig, *, address: str | None = None, tty: bool | None = None,
               max_inflight: int | None = None) -> BuildReport:
-    """Create or grow the store, simulate every pending sample on Ray, log to MLflow."""
-    import ray
+    """Create or grow the store, simulate every pending sample on Ray, log to MLflow.
+
+    The build holds the store's lease (:mod:`garment_ops.dataset.lease`) from
+    before the store is created until it returns: a second driver on the same
+    store is refused, naming this one."""
+    from garment_ops.dataset import lease as L
 
     url = S.normalise_url(config.store)
     config = config.replace(store=url)
+    lease = L.acquire(url, f"garment dataset build {config.name!r}", config.storage_options)
+    try:
+        return _run_build(config, url, lease, address=address, tty=tty, max_inflight=max_inflight)
+    finally:
+        lease.release()
+
+
+def _run_build(config: BuildConfig, url: str, lease, *, address: str | None, tty: bool | None,
+               max_inflight: int | None) -> BuildReport:
+    import numpy as np
+    import ray
+
     version = code_version()
     before = S.prepare(config, url, version, config.storage_options)
     root = S.open_root(url, "r+", config.storage_options)
     todo, already = [], 0
     for t in config.garment_types:
-        status = root[t]["status"][: config.samples_per_type]
+        status, _, _, bad = S.read_status_robust(root[t])
+        status, bad = status[: config.samples_per_type], bad[: config.samples_per_type]
+        if bad.any():
+            raise GarmentError(f"the store at {url} is damaged: {int(bad.sum())} {t} sample(s) cannot be read "
+                               f"(garment dataset verify {url} --repair marks them for rebuilding)")
         already += int((status != S.PENDING).sum())
-        todo += [(int(i), t) for i in range(config.samples_per_type) if status[i] == S.PENDING]
+        todo += [(int(i), t) for i in np.flatnonzero(status == S.PENDING)]
     todo.sort()  # interleave the types: index-major
     log.info("store %s: %s allocated before, %d finished, %d to build", url, before, already, len(todo))
 
@@ -366,7 +386,7 @@ def run_build(config: BuildConfig, *, address: str | None = None, tty: bool | No
     task = ray.remote(simulate_sample).options(
         num_cpus=1, max_retries=config.max_task_retries, retry_exceptions=[OSError], name="simulate_sample")
     cfg_ref = ray.put(config.to_dict())
-    hard_timeout = config.hard_timeout_s or 3.0 * config.time_budget_s + 120.0
+    hard_timeout = config.hard_timeout_s or default_hard_timeout(config.time_budget_s)
     watch_every = min(30.0, hard_timeout / 2.0)
     limit = max_inflight or max(2, int(2 * cpus))
     report = BuildReport(store=url, status="finished", cpus=min(cpus, max(1, len(todo))))
@@ -439,6 +459,7 @@ def run_build(config: BuildConfig, *, address: str | None = None, tty: bool | No
                         ray.cancel(ref, force=True)
                         inflight[ref] = (t, i, submitted, True)
             progress.tick()
+            lease.renew()
             if now - last_metrics >= max(5.0, config.progress_interval_s):
                 last_metrics = now
                 tracker.metrics(_live_metrics(progress, already))
@@ -448,6 +469,10 @@ def run_build(config: BuildConfig, *, address: str | None = None, tty: bool | No
         for ref in inflight:
             ray.cancel(ref, force=True)
         print("build: interrupted; run the same command again to continue", file=sys.stderr, flush=True)
+    except GarmentError:  # the lease was lost: another driver owns the store now
+        for ref in inflight:
+            ray.cancel(ref, force=True)
+        raise
     finally:
         if in_main:
             signal.signal(signal.SIGTERM, old_term)
@@ -457,27 +482,41 @@ def run_build(config: BuildConfig, *, address: str | None = None, tty: bool | No
         report.run_id = tracker.run_id
         if report.status == "finished":
             progress.tick(force=True)
-        report.summary = S.summary(url, config.storage_options, with_size=True)
-        S.add_build_record(url, {
-            "status": report.status, "started_at": time.time() - report.wall_s, "wall_s": report.wall_s,
-            "ok": report.ok, "failed": report.failed, "code_version": version, "mlflow_run_id": tracker.run_id,
-            "samples_per_type": config.samples_per_type,
-        }, config.storage_options)
-        final = _live_metrics(progress, already)
-        final.update({f"failed.{k}": v for k, v in report.reasons.items()})
-        final.update({f"share.{k}": v for k, v in report.shares().items()})
-        final.update({"wall_s": report.wall_s, "cpus": report.cpus,
-                      "store_ok": report.summary["totals"]["ok"], "store_failed": report.summary["totals"]["failed"],
-                      "store_pending": report.summary["totals"]["pending"]})
-        if tracker.run_id:
-            tracker.metrics(final)
-            prev = dict(S.open_root(url, "r", config.storage_options).attrs).get("mlflow", {})
-            S.update_root_attrs(url, {"mlflow": {**prev, "step": tracker.step}}, config.storage_options)
-            tracker.finish(url, config.storage_options, report.to_dict(),
-                           "FINISHED" if report.status == "finished" else "KILLED")
+        try:
+            lease.renew(force=True)
+            owned = True
+        except GarmentError:  # lost: the store is another driver's now; write nothing more
+            owned = False
+        if owned:
+            report.summary = S.summary(url, config.storage_options, with_size=True)
+            S.add_build_record(url, {
+                "status": report.status, "started_at": time.time() - report.wall_s, "wall_s": report.wall_s,
+                "ok": report.ok, "failed": report.failed, "code_version": version, "mlflow_run_id": tracker.run_id,
+                "samples_per_type": config.samples_per_type,
+            }, config.storage_options)
+            final = _live_metrics(progress, already)
+            final.update({f"failed.{k}": v for k, v in report.reasons.items()})
+            final.update({f"share.{k}": v for k, v in report.shares().items()})
+            final.update({"wall_s": report.wall_s, "cpus": report.cpus,
+                          "store_ok": report.summary["totals"]["ok"], "store_failed": report.summary["totals"]["failed"],
+                          "store_pending": report.summary["totals"]["pending"]})
+            if tracker.run_id:
+                tracker.metrics(final)
+                prev = dict(S.open_root(url, "r", config.storage_options).attrs).get("mlflow", {})
+                S.update_root_attrs(url, {"mlflow": {**prev, "step": tracker.step}}, config.storage_options)
+                tracker.finish(url, config.storage_options, report.to_dict(),
+                               "FINISHED" if report.status == "finished" else "KILLED")
         if started:
             ray.shutdown()
     return report
+
+
+def default_hard_timeout(time_budget_s: float) -> float:
+    """Wall seconds after which the driver cancels a sample's task: beyond the drape's
+    own wall-clock safety stop (WALL_FACTOR x each attempt's CPU budget + slack)."""
+    from garment_ops.drape.draper import WALL_FACTOR, WALL_SLACK_S
+
+    return WALL_FACTOR * time_budget_s + 2 * WALL_SLACK_S + 120.0
 
 
 def _in_main_thread() -> bool:
@@ -508,6 +547,12 @@ def format_summary(s: dict) -> str:
                       for t, p in s["types"].items())
     b = s.get("bytes")
     lines.append(f"sizes: {sizes}; store {b / 1e6:.1f} MB" if b is not None else f"sizes: {sizes}")
+    if tot.get("unreadable"):
+        lines.append(f"unreadable: {tot['unreadable']} sample(s) " + ", ".join(
+            f"{t}: {p['unreadable']}" for t, p in s["types"].items() if p.get("unreadable")))
+    lines += [f"warning: {w}" for w in s.get("problems", [])]
+    if s.get("lease"):
+        lines.append(f"build in progress: {s['lease']}")
     return "\n".join(lines)
 
 

@@ -39,6 +39,18 @@ def register(subparsers) -> None:
     s.add_argument("--json", action="store_true", help="print JSON")
     s.set_defaults(handler=run_show)
 
+    v = sub.add_parser(
+        "verify", help="read every chunk of a store and report damaged samples (--repair: mark them pending)",
+        description="Read every chunk of every sample and report the damaged ones (undecodable chunks, lost chunks "
+        "of ok samples, missing groups or arrays). With --repair, damaged samples are reset to pending so that the "
+        "next build on the store simulates them again, and nothing else. Exit status 0: clean or repaired; "
+        "1: damage found and not repaired.",
+    )
+    v.add_argument("store", metavar="STORE", help="a store path or fsspec URL")
+    v.add_argument("--repair", action="store_true", help="mark damaged samples pending (takes the store's lease)")
+    v.add_argument("--json", action="store_true", help="print JSON")
+    v.set_defaults(handler=run_verify)
+
 
 def run_build(args: argparse.Namespace) -> int:
     from workflows.build_dataset import build_from_args
@@ -51,12 +63,36 @@ def run_info(args: argparse.Namespace) -> int:
     from garment_ops.dataset import store as S
     from workflows.build_dataset import format_summary
 
+    from garment_ops.dataset.lease import describe, holder_of
+
     s = S.summary(args.store)
     root = S.open_root(args.store, "r")
     s["config"] = dict(root.attrs).get("config", {})
     s["builds"] = dict(root.attrs).get("builds", [])[-5:]
+    holder = holder_of(S.normalise_url(args.store))
+    s["lease"] = describe(holder) if holder else None
     emit(format_summary(s), s, args.json)
     return 0
+
+
+def run_verify(args: argparse.Namespace) -> int:
+    from garment_ops.cli import emit
+    from garment_ops.dataset import lease as L
+    from garment_ops.dataset import store as S
+    from garment_ops.dataset.verify import format_report, verify
+
+    url = S.normalise_url(args.store)
+    if args.repair:
+        S.open_root(url, "r")  # a missing or foreign store is refused before a lease is written next to it
+        lease = L.acquire(url, "garment dataset verify --repair")
+        try:
+            report = verify(url, repair=True)
+        finally:
+            lease.release()
+    else:
+        report = verify(url)
+    emit(format_report(report), report.to_dict(), args.json)
+    return 0 if report.clean or args.repair else 1
 
 
 def run_show(args: argparse.Namespace) -> int:

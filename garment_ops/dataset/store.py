@@ -26,19 +26,24 @@ Pure: zarr and numpy only (no Ray, no MLflow).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import errno
 import math
+import os
 import time
 from typing import Any
 
 import numpy as np
 
 from garment_ops.errors import GarmentError
+from garment_ops.limits import VERIFY_BLOCK, clip, one_line
 
 SCHEMA = "garment-ops/dataset"
 SCHEMA_VERSION = 1
 PENDING, OK, FAILED = 0, 1, 2
 STATUS_NAMES = ("pending", "ok", "failed")
+SPLIT_CHUNK = 4096
 
 WORKFLOW_REASONS = {
     "pattern_error": "the sample's pattern could not be built",
@@ -88,19 +93,66 @@ def normalise_url(url: str) -> str:
     return os.path.abspath(os.path.expanduser(url))
 
 
+NOT_WRITABLE_ERRNOS = (errno.EACCES, errno.EPERM, errno.EROFS)
+
+
+def _local_checks(url: str, path: str, mode: str) -> None:
+    """Refuse, before zarr touches it, a local store path that is a regular file,
+    or a non-empty directory that is not a Zarr store (for writing)."""
+    if os.path.lexists(path) and not os.path.isdir(path):
+        raise GarmentError(f"the store {url} is a file, not a dataset store (a store is a directory)")
+    if mode == "r" and not os.path.exists(os.path.join(path, "zarr.json")):
+        raise GarmentError(f"no dataset store at {url}")
+    if mode != "r" and os.path.isdir(path) and not os.path.exists(os.path.join(path, "zarr.json")):
+        try:
+            entries = os.listdir(path)
+        except OSError as exc:
+            raise GarmentError(f"the store at {url} cannot be read: {exc.strerror}") from None
+        if entries:
+            raise GarmentError(f"{url} is a directory with other files, not a dataset store: refusing to write into it")
+
+
+def not_writable(url: str, exc: OSError) -> GarmentError:
+    return GarmentError(f"the store at {url} is not writable ({exc.strerror or exc.__class__.__name__})")
+
+
+@contextlib.contextmanager
+def writing(url: str):
+    """Turn a permission or read-only error of a store write into "the store is not
+    writable" (zarr's own message names a temporary ``zarr.<hex>.partial`` file)."""
+    try:
+        yield
+    except OSError as exc:
+        if isinstance(exc, PermissionError) or exc.errno in NOT_WRITABLE_ERRNOS:
+            raise not_writable(url, exc) from None
+        if exc.errno == errno.ENOSPC:
+            raise GarmentError(f"the store at {url} is on a full device") from None
+        raise
+
+
 def open_root(url: str, mode: str = "r", storage_options: dict | None = None):
-    """The store's root group (mode "r", "r+" or "a")."""
+    """The store's root group (mode "r", "r+" or "a"), or GarmentError: no store,
+    a regular file, a foreign directory, unreadable or damaged root metadata,
+    not writable."""
     import zarr
 
+    path = normalise_url(url)
+    if not is_remote(url):
+        _local_checks(url, path, mode)
     kw = {"storage_options": storage_options} if storage_options and is_remote(url) else {}
     try:
-        return zarr.open_group(store=normalise_url(url), mode=mode, zarr_format=3, **kw)
-    except FileNotFoundError:
-        raise GarmentError(f"no dataset store at {url}") from None
-    except Exception as exc:  # zarr raises its own errors for missing groups
-        if type(exc).__name__ in ("GroupNotFoundError", "NodeNotFoundError"):
-            raise GarmentError(f"no dataset store at {url}") from None
+        with writing(url):
+            return zarr.open_group(store=path, mode=mode, zarr_format=3, **kw)
+    except GarmentError:
         raise
+    except FileNotFoundError:  # zarr's GroupNotFoundError / NodeNotFoundError are FileNotFoundErrors
+        raise GarmentError(f"no dataset store at {url}") from None
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:  # JSONDecodeError, zarr's metadata errors
+        kind = type(exc).__name__
+        if kind == "ContainsArrayError":
+            raise GarmentError(f"{url} is a Zarr array, not a dataset store") from None
+        raise GarmentError(f"the store at {url} is damaged: its root metadata (zarr.json) cannot be read "
+                           f"({kind}: {one_line(str(exc), 120)})") from None
 
 
 def _jsonable(x: Any) -> Any:
@@ -118,11 +170,24 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
-def check_root(root) -> dict:
-    """The root attributes of a dataset store (error when it is not one)."""
-    attrs = dict(root.attrs)
+def check_root(root, url: str = "the store") -> dict:
+    """The root attributes of a dataset store, or GarmentError naming what is wrong:
+    no garment-ops schema attributes (a foreign Zarr store), or another schema version."""
+    try:
+        attrs = dict(root.attrs)
+    except Exception as exc:  # noqa: BLE001 - zarr decodes attributes lazily
+        raise GarmentError(f"{url} is damaged: its attributes cannot be read ({type(exc).__name__})") from None
     if attrs.get("schema") != SCHEMA:
-        raise GarmentError("not a garment dataset store (no schema attribute)")
+        raise GarmentError(f"{url} is not a garment dataset store (a Zarr store without the {SCHEMA!r} schema attribute)")
+    version = attrs.get("schema_version")
+    if version != SCHEMA_VERSION:
+        if isinstance(version, int) and not isinstance(version, bool) and version > SCHEMA_VERSION:
+            raise GarmentError(f"{url} has store schema_version {version}; this garment-ops reads version "
+                               f"{SCHEMA_VERSION}: upgrade garment-ops")
+        raise GarmentError(f"{url} has store schema_version {clip(version)}; this garment-ops reads version {SCHEMA_VERSION}")
+    ident = attrs.get("identity")
+    if not isinstance(ident, dict) or not isinstance(ident.get("garment_types"), list) or not isinstance(attrs.get("config"), dict):
+        raise GarmentError(f"{url} is damaged: its root attributes lack the build identity or config")
     return attrs
 
 
@@ -163,6 +228,12 @@ def type_attrs(config, garment_type: str) -> dict:
 
 
 def _create_arrays(grp, n: int, attrs: dict, config) -> None:
+    for name, (shape, chunks, dtype, fill) in array_specs(n, attrs, config).items():
+        grp.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=fill)
+
+
+def array_specs(n: int, attrs: dict, config) -> dict:
+    """{array name: (shape, chunks, dtype, fill value)} of one type group of ``n`` samples."""
     d = len(attrs["param_names"])
     v = attrs["n_vertices"]
     a, s = config.sketches_per_drape, config.sketch_size
@@ -182,10 +253,9 @@ def _create_arrays(grp, n: int, attrs: dict, config) -> None:
         "started_at": ((n,), (1,), "float64", math.nan),
         "finished_at": ((n,), (1,), "float64", math.nan),
         # written by the driver alone, before any task: larger chunks are safe
-        "split": ((n,), (4096,), "uint8", 0),
+        "split": ((n,), (SPLIT_CHUNK,), "uint8", 0),
     }
-    for name, (shape, chunks, dtype, fill) in spec.items():
-        grp.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=fill)
+    return spec
 
 
 def prepare(config, url: str, code_version: str, storage_options: dict | None = None) -> dict:
@@ -197,11 +267,25 @@ def prepare(config, url: str, code_version: str, storage_options: dict | None = 
     than ``samples_per_type`` are resized (appended to) and their new splits
     written. Returns {type: samples allocated before}.
     """
+    with writing(url):
+        return _prepare(config, url, code_version, storage_options)
+
+
+def _members(root) -> list[str]:
+    try:
+        return sorted(root.keys())
+    except Exception:  # noqa: BLE001 - a damaged child: the root is not empty anyway
+        return ["?"]
+
+
+def _prepare(config, url: str, code_version: str, storage_options: dict | None) -> dict:
     from .specs import splits
 
     root = open_root(url, "a", storage_options)
     attrs = dict(root.attrs)
     before = {}
+    if not attrs and _members(root):
+        check_root(root, url)  # a foreign Zarr store: never written into
     if not attrs:
         root.attrs.update(_jsonable({
             "schema": SCHEMA, "schema_version": SCHEMA_VERSION, "config": config.to_dict(),
@@ -209,7 +293,11 @@ def prepare(config, url: str, code_version: str, storage_options: dict | None = 
             "builds": [],
         }))
     else:
-        check_root(root)
+        check_root(root, url)
+        missing = [t for t in attrs["identity"]["garment_types"] if t not in root]
+        if missing:
+            raise GarmentError(f"the store at {url} lists {', '.join(missing)} but has no such group: it is damaged "
+                               f"(garment dataset verify {url} --repair recreates it)")
         old = attrs.get("identity", {})
         new = _jsonable(config.identity())
         diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
@@ -250,15 +338,17 @@ def prepare(config, url: str, code_version: str, storage_options: dict | None = 
 def update_root_attrs(url: str, values: dict, storage_options: dict | None = None) -> None:
     """Merge ``values`` into the root attributes through a fresh handle (driver only:
     a group handle writes all its cached attributes, so a stale one would undo others)."""
-    open_root(url, "r+", storage_options).attrs.update(_jsonable(values))
+    with writing(url):
+        open_root(url, "r+", storage_options).attrs.update(_jsonable(values))
 
 
 def add_build_record(url: str, record: dict, storage_options: dict | None = None) -> None:
     """Append one build invocation's summary to the root attributes (driver only)."""
-    root = open_root(url, "r+", storage_options)
-    builds = list(root.attrs.get("builds", []))
-    builds.append(_jsonable(record))
-    root.attrs.update({"builds": builds[-100:]})
+    with writing(url):
+        root = open_root(url, "r+", storage_options)
+        builds = list(root.attrs.get("builds", []))
+        builds.append(_jsonable(record))
+        root.attrs.update({"builds": builds[-100:]})
 
 
 # ---------------------------------------------------------------- per-sample writes
@@ -349,47 +439,99 @@ def quality_stats(quality) -> dict:
 # ---------------------------------------------------------------- reading
 
 
+def read_robust(arr, fill) -> tuple[np.ndarray, np.ndarray]:
+    """(values, unreadable mask) of a 1-d array: read whole, or index by index
+    when a chunk cannot be decoded (``fill`` where it cannot)."""
+    n = int(arr.shape[0])
+    try:
+        return np.asarray(arr[:]), np.zeros(n, bool)
+    except Exception:  # noqa: BLE001 - a corrupt or truncated chunk: any codec error
+        pass
+    out = np.full(n, fill, dtype=arr.dtype)
+    bad = np.zeros(n, bool)
+    for i in range(n):
+        try:
+            out[i] = arr[i]
+        except Exception:  # noqa: BLE001
+            bad[i] = True
+    return out, bad
+
+
 def read_status(grp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(status, reason, split) arrays of one type group."""
-    return np.asarray(grp["status"][:]), np.asarray(grp["reason"][:]), np.asarray(grp["split"][:])
+    """(status, reason, split) arrays of one type group (see :func:`read_status_robust`)."""
+    status, reason, split, _ = read_status_robust(grp)
+    return status, reason, split
+
+
+def read_status_robust(grp) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(status, reason, split, unreadable): samples whose status, reason or split
+    cannot be read are marked unreadable (their status reads as 255)."""
+    status, b1 = read_robust(grp["status"], 255)
+    reason, b2 = read_robust(grp["reason"], 0)
+    split, b3 = read_robust(grp["split"], 0)
+    bad = b1 | b2 | b3
+    status = np.where(bad, 255, status).astype(np.uint8)
+    return status, reason, split, bad
+
+
+def code_name(codes: list, c) -> str:
+    """The reason code's name; "?<c>" for a code this group does not define (damage)."""
+    c = int(c)
+    return codes[c] if 0 <= c < len(codes) else f"?{c}"
 
 
 def summary(url: str, storage_options: dict | None = None, with_size: bool = True) -> dict:
-    """Counts per type, status and split, failure reasons and sizes."""
+    """Counts per type, status and split, failure reasons and sizes; ``problems``
+    names what is wrong with the store (a missing group, unreadable samples)."""
     root = open_root(url, "r", storage_options)
-    attrs = check_root(root)
+    attrs = check_root(root, url)
     cfg = attrs.get("config", {})
     out: dict = {"store": url, "schema_version": attrs.get("schema_version"), "code_version": attrs.get("code_version"),
-                 "seed": cfg.get("seed"), "resolution": cfg.get("resolution"), "types": {}}
-    totals = {"samples": 0, "ok": 0, "failed": 0, "pending": 0}
-    for t in attrs.get("identity", {}).get("garment_types", []):
+                 "seed": cfg.get("seed"), "resolution": cfg.get("resolution"), "types": {}, "problems": []}
+    totals = {"samples": 0, "ok": 0, "failed": 0, "pending": 0, "unreadable": 0}
+    for t in attrs["identity"]["garment_types"]:
         if t not in root:
+            out["problems"].append(f"the store lists {t} but has no {t} group")
             continue
-        grp = root[t]
-        status, reason, split = read_status(grp)
-        codes = list(grp.attrs["reason_codes"])
+        try:
+            grp = root[t]
+            status, reason, split, bad = read_status_robust(grp)
+            codes = list(grp.attrs["reason_codes"])
+            n_vertices, n_faces = int(grp.attrs["n_vertices"]), int(grp.attrs["n_faces"])
+            sk_shape = tuple(grp["sketches"].shape)
+        except Exception as exc:  # noqa: BLE001 - damaged group or array metadata
+            out["problems"].append(f"the {t} group is damaged ({type(exc).__name__}: {one_line(str(exc), 100)})")
+            continue
         failed = status == FAILED
         reasons: dict = {}
         for c in reason[failed]:
-            reasons[codes[int(c)]] = reasons.get(codes[int(c)], 0) + 1
+            name = code_name(codes, c)
+            reasons[name] = reasons.get(name, 0) + 1
         per = {
             "samples": int(len(status)),
             "ok": int((status == OK).sum()),
             "failed": int(failed.sum()),
             "pending": int((status == PENDING).sum()),
+            "unreadable": int(bad.sum()),
             "split": {
-                name: {"samples": int((split == k).sum()), "ok": int(((split == k) & (status == OK)).sum())}
+                name: {"samples": int(((split == k) & ~bad).sum()), "ok": int(((split == k) & (status == OK)).sum())}
                 for k, name in enumerate(("train", "test"))
             },
             "failure_reasons": dict(sorted(reasons.items(), key=lambda kv: -kv[1])),
-            "n_vertices": int(grp.attrs["n_vertices"]),
-            "n_faces": int(grp.attrs["n_faces"]),
-            "sketches_per_drape": int(grp["sketches"].shape[1]),
-            "sketch_size": int(grp["sketches"].shape[2]),
+            "n_vertices": n_vertices,
+            "n_faces": n_faces,
+            "sketches_per_drape": int(sk_shape[1]),
+            "sketch_size": int(sk_shape[2]),
         }
+        if bad.any():
+            out["problems"].append(f"{int(bad.sum())} {t} sample(s) unreadable (their status, reason or split chunk "
+                                   "is damaged)")
         for k in totals:
             totals[k] += per[k]
         out["types"][t] = per
+    if out["problems"]:
+        out["problems"].append(f"garment dataset verify {url} checks every chunk; --repair marks damaged samples "
+                               "for rebuilding")
     out["totals"] = totals
     if with_size:
         out["bytes"] = store_bytes(url, storage_options)
@@ -415,10 +557,24 @@ def store_bytes(url: str, storage_options: dict | None = None) -> int | None:
         return None
 
 
+SAMPLE_ARRAYS = ("status", "reason", "split", "seed", "sim_count", "finished_at", "params", "material", "betas",
+                 "verts", "uv", "sketches", "stats")
+OK_MUST_BE_FINITE = ("params", "material", "betas", "verts", "uv", "finished_at")
+"""Arrays that an ok sample always has written: NaN there means a lost (deleted) chunk."""
+
+
+def damage_hint(url: str) -> str:
+    return f"garment dataset verify {url} --repair marks it for rebuilding"
+
+
 def read_sample(url: str, garment_type: str, index: int, storage_options: dict | None = None) -> dict:
-    """Every array and attribute of one sample, plus its type's template."""
+    """Every array and attribute of one sample, plus its type's template.
+
+    A sample that cannot be read whole is a GarmentError naming the damaged
+    array: a chunk that does not decode, or (for an ok sample) a chunk that is
+    gone (its fill value, NaN or blank, where an ok sample always has data)."""
     root = open_root(url, "r", storage_options)
-    check_root(root)
+    check_root(root, url)
     if garment_type not in root:
         raise GarmentError(f"the store has no {garment_type!r} group; it has {', '.join(k for k in root.group_keys())}")
     grp = root[garment_type]
@@ -427,24 +583,42 @@ def read_sample(url: str, garment_type: str, index: int, storage_options: dict |
         raise GarmentError(f"index {index} out of range: {garment_type} has samples 0..{n - 1}")
     i = int(index)
     a = dict(grp.attrs)
-    stats_row = np.asarray(grp["stats"][i])
-    stats = {k: (None if not math.isfinite(float(v)) else float(v)) for k, v in zip(a["stats_names"], stats_row)}
+    raw = {}
+    for name in SAMPLE_ARRAYS:
+        try:
+            raw[name] = np.asarray(grp[name][i])
+        except Exception as exc:  # noqa: BLE001 - any codec or store error of a damaged chunk
+            raise GarmentError(f"{garment_type} sample {i} is damaged: its {name!r} array cannot be read "
+                               f"({type(exc).__name__}); {damage_hint(url)}") from None
+    status_code = int(raw["status"])
+    if status_code >= len(STATUS_NAMES):
+        raise GarmentError(f"{garment_type} sample {i} is damaged: its status is {status_code}; {damage_hint(url)}")
+    if status_code == OK:
+        for name in OK_MUST_BE_FINITE:
+            if not np.all(np.isfinite(raw[name])):
+                raise GarmentError(f"{garment_type} sample {i} is damaged: it is ok but its {name!r} data are missing "
+                                   f"(a lost chunk); {damage_hint(url)}")
+        if np.all(raw["sketches"][0] == 255):
+            raise GarmentError(f"{garment_type} sample {i} is damaged: it is ok but its 'sketches' data are missing "
+                               f"(a lost chunk); {damage_hint(url)}")
+    reason = code_name(a["reason_codes"], raw["reason"])
+    stats = {k: (None if not math.isfinite(float(v)) else float(v)) for k, v in zip(a["stats_names"], raw["stats"])}
     return {
         "garment_type": garment_type,
         "index": i,
-        "status": STATUS_NAMES[int(grp["status"][i])],
-        "reason": a["reason_codes"][int(grp["reason"][i])],
-        "split": ("train", "test")[int(grp["split"][i])],
-        "seed": int(grp["seed"][i]),
-        "sim_count": int(grp["sim_count"][i]),
-        "finished_at": float(grp["finished_at"][i]),
-        "params": dict(zip(a["param_names"], np.asarray(grp["params"][i]).tolist())),
-        "material": dict(zip(a["material_names"], np.asarray(grp["material"][i]).tolist())),
-        "betas": np.asarray(grp["betas"][i]),
-        "verts": np.asarray(grp["verts"][i]),
-        "uv": np.asarray(grp["uv"][i]),
+        "status": STATUS_NAMES[status_code],
+        "reason": reason,
+        "split": ("train", "test")[int(raw["split"]) if int(raw["split"]) in (0, 1) else 0],
+        "seed": int(raw["seed"]),
+        "sim_count": int(raw["sim_count"]),
+        "finished_at": float(raw["finished_at"]),
+        "params": dict(zip(a["param_names"], raw["params"].tolist())),
+        "material": dict(zip(a["material_names"], raw["material"].tolist())),
+        "betas": raw["betas"],
+        "verts": raw["verts"],
+        "uv": raw["uv"],
         "faces": np.asarray(a["template_faces"], np.int64),
-        "sketches": np.asarray(grp["sketches"][i]),
+        "sketches": raw["sketches"],
         "stats": stats,
-        "reason_text": a["reason_texts"].get(a["reason_codes"][int(grp["reason"][i])], ""),
+        "reason_text": a["reason_texts"].get(reason, ""),
     }
