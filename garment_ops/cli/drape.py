@@ -20,7 +20,7 @@ def register(subparsers) -> None:
     p.add_argument("type", choices=TYPES, help="garment type")
     add_sample_args(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
-    p.add_argument("--budget", type=float, default=None, metavar="S", help="wall-clock budget per attempt, seconds")
+    p.add_argument("--budget", type=float, default=None, metavar="S", help="CPU-time budget per attempt, seconds (the wall clock stops it only far beyond)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=run_drape)
 
@@ -46,8 +46,10 @@ def run_drape(args: argparse.Namespace) -> int:
         raise GarmentError(f"cannot create {out}: {exc.strerror or exc}") from None
     settings = DrapeSettings()
     if args.budget is not None:
-        if not args.budget > 0:
-            raise GarmentError("--budget must be a positive number of seconds")
+        import math
+
+        if not (math.isfinite(args.budget) and 0 < args.budget <= 1e6):
+            raise GarmentError("--budget must be a positive number of seconds, at most 1e6")
         settings = dataclasses.replace(settings, budget_s=float(args.budget))
     draper = Draper(settings)
     compile_s = draper.warm_up()

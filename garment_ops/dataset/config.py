@@ -61,7 +61,8 @@ class BuildConfig:
     """MLflow tracking URI (absolute); None: sqlite next to a local store, off for a remote one."""
     mlflow_experiment: str = "garment-dataset"
     time_budget_s: float = 120.0
-    """Wall-clock budget of one sample's drape (all solver attempts together)."""
+    """CPU-time budget of one sample's drape (all solver attempts together), seconds of
+    the simulating process: the same on a busy or a quiet machine."""
     retry_gentler: bool = True
     """Retry a failed drape once with a gentler setting (inside the budget)."""
     drape: dict = field(default_factory=dict)
@@ -70,8 +71,8 @@ class BuildConfig:
     """Ray retries of a sample whose worker process or node died."""
     hard_timeout_s: float | None = None
     """A sample's task running longer than this is cancelled and recorded as failed
-    (``hard_timeout``); None: 3 x time_budget_s + 120 s. A safety net for hangs: the
-    drape itself stops at its budget."""
+    (``hard_timeout``); None: 4 x time_budget_s + 180 s of wall clock. A safety net for
+    hangs: the drape itself stops at its CPU budget."""
     workers: int | None = None
     """CPUs of an embedded Ray (None: all of this machine); ignored on a cluster."""
     progress_interval_s: float = 30.0

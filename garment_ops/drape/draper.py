@@ -379,6 +379,8 @@ class Draper:
         from .kernels import hold_kernel, seam_spring_kernel
 
         t0 = time.perf_counter()
+        c0 = time.process_time()  # the budget counts this process's CPU time, not the wall clock
+        wall_stop = WALL_FACTOR * s.budget_s + WALL_SLACK_S
         tfaces = np.asarray(sample.mesh.faces, np.int32)
         uv = np.asarray(sample.mesh.uv, np.float32)
         tol = self.tolerances
@@ -430,7 +432,7 @@ class Draper:
                 if not np.all(np.isfinite(q)) or np.ptp(q, axis=0).max() > tol.explode_extent_m:
                     exploded = True
                     break
-                if time.perf_counter() - t0 > s.budget_s:
+                if time.process_time() - c0 > s.budget_s or time.perf_counter() - t0 > wall_stop:
                     timed_out = True
                     break
                 if stop(q, s0):
@@ -522,9 +524,8 @@ class Draper:
             qual = _quality.measure(sample, sewn, xp, q, qd, motion, verts, faces, layout_gap, tol)
             qual.seam_gap_m = max(qual.seam_gap_m, seam_gap)
             qual.seam_gaps_m = seam_gaps or qual.seam_gaps_m
-            reason = _quality.classify(qual, tol, settled)
-            if reason == "not_static" and timed_out:
-                reason = "timeout"
+            # out of budget in any phase: an unfinished state, whatever its figures say
+            reason = "timeout" if timed_out else _quality.classify(qual, tol, settled)
         out = weld_output(sewn, q)[0].astype(np.float32)
         return DrapeResult(
             garment_type=sample.garment_type,

@@ -9,7 +9,7 @@ import numpy as np
 
 REASONS = {
     "build_error": "the simulation model could not be built (bad body mesh or pattern)",
-    "timeout": "the drape ran out of its time budget before settling",
+    "timeout": "the drape ran out of its CPU-time budget (in any phase) before settling",
     "exploded": "NaN positions or the cloth flew apart",
     "not_static": "the cloth never came to rest (speed or shape still changing)",
     "penetration": "too much of the cloth ended inside the body",

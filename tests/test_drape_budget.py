@@ -1,0 +1,96 @@
+"""Drape budgets: running out of budget in any phase is ``timeout`` (never a
+quality reason of an unfinished state), and the budget counts the simulating
+process's CPU time, so a competing process does not change how a drape ends."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("newton")
+pytest.importorskip("warp")
+
+from garment_ops.body import make_body, measure  # noqa: E402
+from garment_ops.drape import Draper, DrapeSettings  # noqa: E402
+from garment_ops.patterns import make_sample  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def scene():
+    body = make_body(None)
+    sample = make_sample("skirt", measurements=measure(body), resolution="coarse")
+    return Draper(), sample, body
+
+
+@pytest.mark.parametrize("budget_s", [0.02, 0.4, 1.2])
+def test_out_of_budget_in_any_phase_is_timeout(scene, budget_s):
+    """Budgets that stop the drape after its first frame, in the soft phase and
+    later all end 'timeout', with the frames it got."""
+    draper, sample, body = scene
+    s = dataclasses.replace(DrapeSettings(), budget_s=budget_s)
+    r = draper.drape(sample, body, settings=s, retry=False)
+    assert r.status == "failed" and r.reason == "timeout", (r.reason, r.frames)
+    assert 1 <= r.frames < s.sew_max_frames + s.drape_frames + s.max_frames
+    assert r.verts is not None  # the unfinished state is kept for inspection, marked timeout
+
+
+def test_a_drape_with_budget_to_spare_is_not_timeout(scene):
+    """The same drape with enough budget ends by settling (the classification above is the budget's)."""
+    draper, sample, body = scene
+    r = draper.drape(sample, body, settings=dataclasses.replace(DrapeSettings(), budget_s=600.0), retry=False)
+    assert r.reason != "timeout"
+
+
+_CHILD = r"""
+import dataclasses, json, os, sys, time
+os.sched_setaffinity(0, {int(sys.argv[2])})
+from garment_ops.body import make_body, measure
+from garment_ops.drape import Draper, DrapeSettings
+from garment_ops.patterns import make_sample
+body = make_body(None)
+sample = make_sample("skirt", measurements=measure(body), resolution="coarse")
+d = Draper(); d.warm_up()
+w0, c0 = time.perf_counter(), time.process_time()
+r = d.drape(sample, body, settings=dataclasses.replace(DrapeSettings(), budget_s=float(sys.argv[1])), retry=False)
+print(json.dumps({"reason": r.reason, "frames": r.frames,
+                  "cpu_share": (time.process_time() - c0) / (time.perf_counter() - w0)}))
+"""
+
+
+def _drape_child(budget: float, core: int) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    r = subprocess.run([sys.executable, "-c", _CHILD, str(budget), str(core)], capture_output=True, text=True,
+                       timeout=300, env=env, cwd=REPO)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="needs CPU affinity")
+def test_a_tight_budget_ends_the_same_way_under_competing_busy_loops():
+    """Three busy loops on the drape's core leave it about a quarter of the core:
+    a wall-clock budget would then end the drape after about a quarter of the
+    frames. Counted in CPU time it ends the same way (timeout) after about as
+    many frames as alone (CPU time per frame varies by +-25 % between runs on a
+    shared machine, hence the margin)."""
+    core = sorted(os.sched_getaffinity(0))[-1]
+    budget = 2.0
+    quiet = _drape_child(budget, core)
+    busy = [subprocess.Popen([sys.executable, "-c", f"import os\nos.sched_setaffinity(0, {{{core}}})\nwhile True: pass"],
+                             start_new_session=True) for _ in range(3)]
+    try:
+        loaded = _drape_child(budget, core)
+    finally:
+        for b in busy:
+            b.kill()
+            b.wait(10)
+    assert loaded["cpu_share"] < 0.5, loaded  # the busy loops really took most of the core
+    assert quiet["reason"] == loaded["reason"] == "timeout", (quiet, loaded)
+    assert loaded["frames"] >= 0.6 * quiet["frames"], (quiet, loaded)
