@@ -112,6 +112,12 @@ class Lease:
                 fs.rm_file(p)
             except (FileNotFoundError, OSError):
                 pass
+        try:  # the lease folder goes with its last claim
+            base = claim.rsplit("/", 1)[0]
+            if not fs.ls(base):
+                fs.rmdir(base)
+        except (FileNotFoundError, OSError):
+            pass
 
 
 def _claims(fs, base: str, ttl: float, now_fs: float) -> tuple[list, list]:
