@@ -76,8 +76,8 @@ VERIFY_BLOCK = 256
 # ---------------------------------------------------------------- checks
 
 
-def check_seed(value: Any, what: str = "seed") -> int:
-    """``value`` as an int in [0, MAX_SEED], or :class:`ParameterError`."""
+def check_seed(value: Any, what: str = "seed", high: int | None = MAX_SEED) -> int:
+    """``value`` as an int in [0, high] (default MAX_SEED; None: no upper bound), or :class:`ParameterError`."""
     if isinstance(value, bool) or not isinstance(value, int):
         try:
             if isinstance(value, str):
@@ -88,8 +88,10 @@ def check_seed(value: Any, what: str = "seed") -> int:
                 raise ValueError
         except ValueError:
             raise ParameterError(f"{what} must be an integer in [0, 2^63-1], got {clip(value)}") from None
-    if value < 0 or value > MAX_SEED:
-        raise ParameterError(f"{what} must be an integer in [0, 2^63-1], got {clip(value)}")
+    if value < 0 or (high is not None and value > high):
+        bound = "2^63-1" if high == MAX_SEED else str(high)
+        raise ParameterError(f"{what} must be an integer in [0, {bound}], got {clip(value)}"
+                             if high is not None else f"{what} must be a non-negative integer, got {clip(value)}")
     return int(value)
 
 

@@ -83,6 +83,22 @@ def test_a_holder_that_lost_its_lease_learns_it(tmp_path, monkeypatch):
     second.release()
 
 
+def test_the_lease_works_on_an_object_store_through_fsspec(monkeypatch):
+    """fsspec's in-memory file system stands in for S3/GCS (no local paths, no O_EXCL)."""
+    monkeypatch.setenv("GARMENT_LEASE_TTL_S", "1.5")
+    url = f"memory://bucket/{os.getpid()}-{time.time_ns()}.zarr"
+    first = L.acquire(url, "first", settle_s=0.05)
+    for _ in range(4):  # renewed: kept past the TTL
+        time.sleep(0.5)
+        first.renew(force=True)
+    with pytest.raises(L.LeaseHeld, match="in use by first"):
+        L.acquire(url, "second", settle_s=0.05)
+    time.sleep(2.0)  # not renewed (as if killed): expired
+    second = L.acquire(url, "second", settle_s=0.05)
+    assert L.holder_of(url)["what"] == "second"
+    second.release()
+
+
 # ---------------------------------------------------------------- damage, verify, repair
 
 

@@ -591,7 +591,13 @@ def main(argv=None) -> int:
     try:
         return build_from_args(args)
     except GarmentError as exc:
-        print(f"build_dataset: error: {exc}", file=sys.stderr)
+        from garment_ops.limits import one_line
+
+        print(f"build_dataset: error: {one_line(str(exc))}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # the environment: a full device, permissions
+        print(f"build_dataset: error: {exc.strerror or exc}" + (f": {exc.filename}" if exc.filename else ""),
+              file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # before the build loop (connecting, creating the store)
         print("build_dataset: interrupted", file=sys.stderr)

@@ -227,8 +227,10 @@ def random_sample(
     resolution: str = "default",
     betas: Any = None,
 ) -> PatternSample:
-    """A seeded random sample: garment parameters and material drawn from ``seed``."""
-    rng = np.random.default_rng(seed)
+    """A seeded random sample: garment parameters and material drawn from ``seed`` (an integer >= 0)."""
+    from garment_ops.limits import check_seed
+
+    rng = np.random.default_rng(check_seed(seed, "seed", high=None))
     p = sample_params(garment_type, rng)
     mat = P.sample(Material, rng)
     return make_sample(garment_type, p, measurements, mat, resolution, seed=seed, betas=betas)

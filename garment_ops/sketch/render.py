@@ -133,7 +133,9 @@ def render_sketch(
         strokes = extract_strokes(verts, faces, config)
         img = draw_strokes(frame_strokes(strokes, config), config)
         return _blur(img, config.blur_px)
-    rng = np.random.default_rng(augment_seed)
+    from garment_ops.limits import check_seed
+
+    rng = np.random.default_rng(check_seed(augment_seed, "augment seed", high=None))
     jcfg = jitter_config(config, rng)
     strokes = frame_strokes(extract_strokes(verts, faces, jcfg), config)
     strokes, width_scale, blur = augment_strokes(strokes, config, rng)
