@@ -261,3 +261,26 @@ def test_two_builds_started_together_one_runs_the_other_is_refused_then_repair_r
     assert grp["sim_count"][:].tolist() == [1, 2, 1]
     assert grp["finished_at"][0] == stamp[0] and grp["finished_at"][2] == stamp[2]
     assert verify(str(store)).clean
+
+
+def test_a_store_on_a_read_only_file_system_says_not_writable(tmp_path):
+    """A read-only bind mount (needs mount privileges; chmod does not stop root)."""
+    store = tmp_path / "ro.zarr"
+    _fake_store(store)
+    (store / "skirt/verts/c/1/0/0").write_bytes(os.urandom(40))  # damage for --repair to write
+    if subprocess.run(["mount", "--bind", str(store), str(store)], capture_output=True).returncode != 0:
+        pytest.skip("cannot bind-mount here")
+    try:
+        if subprocess.run(["mount", "-o", "remount,ro,bind", str(store)], capture_output=True).returncode != 0:
+            pytest.skip("cannot remount read-only here")
+        cfg = tmp_path / "ro.json"
+        cfg.write_text(json.dumps({"garment_types": ["skirt"], "samples_per_type": 8, "resolution": "coarse",
+                                   "sketches_per_drape": 2, "sketch_size": 64, "store": str(store),
+                                   "mlflow_uri": "off"}))
+        for args in (["dataset", "build", "--config", str(cfg)], ["dataset", "verify", str(store), "--repair"]):
+            code, out, err, _, _ = run_cli(args, str(tmp_path))
+            lines = [ln for ln in err.splitlines() if ln.strip()]
+            assert code == 2 and len(lines) == 1 and "Traceback" not in err, err[-2000:]
+            assert "is not writable" in lines[0] and ".partial" not in lines[0], lines[0]
+    finally:
+        subprocess.run(["umount", str(store)], capture_output=True)
