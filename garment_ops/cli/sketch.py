@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .common import seed_arg
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -22,7 +24,7 @@ def register(subparsers) -> None:
     r = sub.add_parser("render", help="render a triangle mesh (e.g. drape.obj) as a sketch PNG")
     r.add_argument("mesh", type=Path, metavar="MESH", help="triangle mesh (OBJ, PLY, STL, ...), z up, front facing -y")
     r.add_argument("--out", type=Path, required=True, help="output PNG")
-    r.add_argument("--augment", type=int, default=None, metavar="SEED", help="seeded hand-made look")
+    r.add_argument("--augment", type=seed_arg, default=None, metavar="SEED", help="seeded hand-made look")
     r.add_argument("--size", type=int, default=224, help="image side in pixels (default 224)")
     r.add_argument("--line-width", type=float, default=None, help="line width in pixels (default 2)")
     r.add_argument("--json", action="store_true", help="print a JSON summary")
@@ -52,25 +54,9 @@ def _config(args):
 
 
 def _load_mesh(path: Path):
-    import numpy as np
+    from garment_ops.io import read_mesh
 
-    from garment_ops.errors import MeshError
-
-    if not path.exists():
-        raise MeshError(f"no such mesh file: {path}")
-    if path.is_dir():
-        raise MeshError(f"{path} is a directory, not a mesh")
-    import trimesh
-
-    try:
-        mesh = trimesh.load(str(path), force="mesh", process=False)
-    except Exception as exc:  # trimesh raises many types for unreadable files
-        raise MeshError(f"cannot read {path} as a triangle mesh: {exc}") from None
-    faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))))
-    verts = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))))
-    if len(faces) == 0 or len(verts) < 3:
-        raise MeshError(f"{path} holds no triangles")
-    return verts, faces
+    return read_mesh(path)
 
 
 def _render(args: argparse.Namespace) -> int:
@@ -118,6 +104,13 @@ def _hog(args: argparse.Namespace) -> int:
     from garment_ops.cli import emit
     from garment_ops.sketch import hog_descriptor, load_png
 
+    from garment_ops.limits import MAX_SKETCH_SIDE
+    from garment_ops.sketch.io import SketchImageError, open_image
+
+    w, h = open_image(args.image).size
+    if max(w, h) > MAX_SKETCH_SIDE:
+        raise SketchImageError(f"{args.image} is {w}x{h} px; a sketch has at most {MAX_SKETCH_SIDE} px a side "
+                               "(garment sketch normalize brings a drawing to sketch size)")
     img = load_png(args.image)
     d = hog_descriptor(img)
     payload = {
