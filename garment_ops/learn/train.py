@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import copy
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -94,8 +95,9 @@ class Context:
         """Called by every rank after each epoch; ``make_state`` builds a checkpoint (rank 0)."""
 
     def log(self, line: str) -> None:
+        """Progress lines go to stderr (stdout stays for --json), from rank 0 only."""
         if self.rank == 0:
-            print(line, flush=True)
+            print(line, file=sys.stderr, flush=True)
 
     def wrap(self, module):
         """A module for training (DDP across workers)."""
