@@ -256,7 +256,7 @@ def test_bad_config_files(tmp_path):
     (tmp_path / "broken.yaml").write_text("store: [unclosed\n")
     (tmp_path / "binary.json").write_bytes(b"\xff\xfe\x00garbage")
     for name, match in (("empty.yaml", "empty"), ("list.yaml", "mapping"), ("broken.yaml", "not valid YAML"),
-                        ("binary.json", "UTF-8"), ("missing.yaml", "no such train config")):
+                        ("binary.json", "UTF-8"), ("missing.yaml", "no such file")):
         with pytest.raises(GarmentError, match=match):
             load_config(tmp_path / name)
     assert load_config(REPO_DEFAULT).model.feature in ("hog", "cnn")

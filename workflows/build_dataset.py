@@ -40,6 +40,8 @@ from garment_ops.dataset import store as S
 from garment_ops.dataset.config import BuildConfig, load_config
 from garment_ops.errors import GarmentError
 
+from .tracking import artifact_location, flatten
+
 log = logging.getLogger("garment.build")
 
 REPO = Path(__file__).resolve().parents[1]
@@ -170,15 +172,15 @@ class Tracker:
         mlflow.set_tracking_uri(self.uri)
         exp = mlflow.get_experiment_by_name(self.experiment)
         if exp is None:
-            loc = _artifact_location(self.uri)
+            loc = artifact_location(self.uri)
             try:
                 mlflow.create_experiment(self.experiment, artifact_location=loc)
             except Exception:  # another build created it meanwhile  # noqa: BLE001
                 pass
             exp = mlflow.get_experiment_by_name(self.experiment)
-        params = _flatten(config.to_dict())
+        params = flatten(config.to_dict())
         params["mlflow_uri"] = self.uri  # the resolved one
-        if previous and previous.get("mlflow_uri") == self.uri and previous.get("config") == _flatten(config.to_dict()):
+        if previous and previous.get("mlflow_uri") == self.uri and previous.get("config") == flatten(config.to_dict()):
             try:
                 mlflow.start_run(run_id=previous["run_id"])
                 self.run_id = previous["run_id"]
@@ -219,26 +221,6 @@ class Tracker:
             mlflow.log_artifact(str(d / "failures.json"))
             mlflow.log_artifact(str(d / "summary.json"))
         mlflow.end_run(status=status)
-
-
-def _artifact_location(uri: str) -> str | None:
-    """Absolute artifact root next to a sqlite/file tracking store (None: the server decides)."""
-    if uri.startswith("sqlite:///"):
-        return Path(uri[len("sqlite:///"):]).resolve().parent.joinpath("mlartifacts").as_uri()
-    if uri.startswith("file:"):
-        return uri.rstrip("/") + "-artifacts"
-    return None
-
-
-def _flatten(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict) and v:
-            out.update(_flatten(v, key + "."))
-        else:
-            out[key] = json.dumps(v) if isinstance(v, (list, dict)) else str(v)
-    return out
 
 
 def resolve_mlflow_uri(config: BuildConfig, url: str) -> str | None:
@@ -380,7 +362,7 @@ def _run_build(config: BuildConfig, url: str, lease, *, address: str | None, tty
     tracker.start(config, url, version, previous)
     if tracker.run_id:
         S.update_root_attrs(url, {"mlflow": {"run_id": tracker.run_id, "mlflow_uri": tracker.uri,
-                                            "config": _flatten(config.to_dict()), "step": tracker.step}},
+                                            "config": flatten(config.to_dict()), "step": tracker.step}},
                             config.storage_options)
 
     task = ray.remote(simulate_sample).options(

@@ -8,7 +8,6 @@ network sizes (:class:`~garment_ops.learn.model.ModelConfig`).
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -185,35 +184,17 @@ def from_dict(data: Any) -> TrainConfig:
 
 
 def load_config(path: str | Path, **overrides) -> TrainConfig:
-    """Read a YAML or JSON train config; ``overrides`` that are not None replace fields."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise GarmentError(f"no such train config file: {p}") from None
-    except UnicodeDecodeError:
-        raise GarmentError(f"{p} is not a UTF-8 text file") from None
-    except OSError as exc:
-        raise GarmentError(f"cannot read {p}: {exc.strerror or exc}") from None
-    try:
-        if p.suffix.lower() in (".yaml", ".yml"):
-            import yaml
+    """Read a YAML or JSON train config (size, encoding and nesting bounded by
+    :mod:`garment_ops.inputs`); ``overrides`` that are not None replace fields."""
+    from garment_ops.inputs import parse_json, parse_yaml, read_text
 
-            try:
-                data = yaml.safe_load(text)
-            except yaml.YAMLError as exc:
-                raise GarmentError(f"{p} is not valid YAML: {str(exc).splitlines()[0]}") from None
-        else:
-            try:
-                data = json.loads(text)
-            except json.JSONDecodeError as exc:
-                raise GarmentError(f"{p} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    except RecursionError:
-        raise GarmentError(f"{p} is nested too deeply") from None
+    p = Path(path)
+    text = read_text(p, "train config")
+    data = (parse_yaml if p.suffix.lower() in (".yaml", ".yml") else parse_json)(text, "train config", str(p))
     if data is None:
-        raise GarmentError(f"{p} is empty: a train config needs at least 'store' (see configs/train/default.yaml)")
+        raise GarmentError(f"train config: {p} is empty; it needs at least 'store' (see configs/train/default.yaml)")
     if not isinstance(data, Mapping):
-        raise GarmentError(f"{p} must hold a mapping of field: value, got a {type(data).__name__}")
-    data = dict(data)
+        raise GarmentError(f"train config: {p} must hold a mapping of field: value, got a {type(data).__name__}")
+    data = {str(k): v for k, v in data.items()}
     data.update({k: v for k, v in overrides.items() if v is not None})
     return from_dict(data)
