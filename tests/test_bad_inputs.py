@@ -423,9 +423,9 @@ def test_info_warns_about_a_missing_group(d, tmp_path):
 
 
 def test_the_prebuilt_store_is_still_read(tmp_path):
-    shared = Path("/work/shared/datasets/train-v1.zarr")
+    shared = Path(__file__).resolve().parents[2] / "shared" / "datasets" / "train-v1.zarr"  # ../shared beside the repo
     if not shared.exists():
-        pytest.skip("no prebuilt store on this machine")
+        pytest.skip("no prebuilt store in ../shared/datasets")
     code, out, err, _, _ = run_cli(["dataset", "info", str(shared), "--json"], str(tmp_path))
     assert code == 0, err
     s = json.loads(out)
