@@ -79,7 +79,7 @@ def test_a_tight_budget_ends_the_same_way_under_competing_busy_loops():
     a wall-clock budget would then end the drape after about a quarter of the
     frames. Counted in CPU time it ends the same way (timeout) after about as
     many frames as alone (CPU time per frame varies by +-25 % between runs on a
-    shared machine, hence the margin)."""
+    shared machine, and more under time-slicing, hence the margin)."""
     core = sorted(os.sched_getaffinity(0))[-1]
     budget = 2.0
     quiet = _drape_child(budget, core)
@@ -93,4 +93,7 @@ def test_a_tight_budget_ends_the_same_way_under_competing_busy_loops():
             b.wait(10)
     assert loaded["cpu_share"] < 0.5, loaded  # the busy loops really took most of the core
     assert quiet["reason"] == loaded["reason"] == "timeout", (quiet, loaded)
-    assert loaded["frames"] >= 0.6 * quiet["frames"], (quiet, loaded)
+    # a wall-clock budget gives about cpu_share x the frames (1 vs 31 measured); CPU time per frame
+    # itself grows when the core is time-sliced with busy loops and the other core is busy too
+    # (17 vs 31 seen in a fresh-clone run beside other work), hence the margin
+    assert loaded["frames"] >= 0.4 * quiet["frames"], (quiet, loaded)
