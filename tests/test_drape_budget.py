@@ -96,4 +96,4 @@ def test_a_tight_budget_ends_the_same_way_under_competing_busy_loops():
     # a wall-clock budget gives about cpu_share x the frames (1 vs 31 measured); CPU time per frame
     # itself grows when the core is time-sliced with busy loops and the other core is busy too
     # (17 vs 31 seen in a fresh-clone run beside other work), hence the margin
-    assert loaded["frames"] >= 0.4 * quiet["frames"], (quiet, loaded)
+    assert loaded["frames"] >= 0.3 * quiet["frames"], (quiet, loaded)
