@@ -1,0 +1,427 @@
+"""Style-preserving retargeting (Wang et al. 2018, section 6): carry a design to other bodies.
+
+A design is (G, material, B): garment parameters in their units, material, and the body it
+was made for. Dressing another body B' with the same G (the *naive* retarget) keeps the
+numbers but not always the look, because the parameters are relative to body measurements
+and the cloth falls differently on another figure. Retargeting looks for the G' whose drape
+on B' looks most like the original drape on B, as the Siamese style metric 𝒢 of the model
+measures it (its distances follow the HOG distances of the sketches):
+
+    G' = argmin_{G' in box} || 𝒢(f_L2M(f_P2L(G', mat, B'))) - 𝒢(f_L2M(f_P2L(G, mat, B))) ||
+
+The search runs in the model's normalised unit space (every garment parameter in [0, 1] by
+its declared range, so the box is [0, 1]^d_G) with L-BFGS-B (scipy), starting from the naive
+G; material and B' stay fixed. The networks run in float64 copies in eval mode, and only the
+garment part of the input carries a gradient. Each target body is its own optimisation (the
+objective is a sum of independent terms), so a body's result does not depend on the other
+bodies of the batch, and the same input gives the same output.
+
+Each G' is then checked with the pattern module (``make_sample`` on B': the pattern must be
+buildable and sewable); if it is not, the result falls back along the segment naive G -> G'
+(bisection to the last sewable point) and records where it stopped.
+
+Pure numpy + torch + scipy: nothing here imports Ray or MLflow.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from garment_ops.errors import GarmentError, ParameterError
+from garment_ops.limits import clip, echo_names
+
+from .model import GarmentModel
+
+MAX_TARGETS = 1024
+"""Most target bodies one call retargets to."""
+DEFAULT_MAX_ITER = 50
+"""L-BFGS-B iterations per target body (measured on skirts: the distance is within 1 % of its end value after ~30; tight tolerances run 30-60)."""
+MAX_ITER_LIMIT = 10_000
+FTOL = 1e-10
+"""L-BFGS-B stops when the squared style distance falls by less than this fraction in an iteration."""
+GTOL = 1e-8
+"""... or when the largest projected gradient component is below this."""
+BISECT_STEPS = 10
+"""Bisection steps on naive -> G' when G' is not sewable (the stop is within 2^-10 of the segment)."""
+
+
+@dataclass
+class RetargetResult:
+    """The design retargeted to one body B'."""
+
+    params: dict
+    """G': garment parameter name -> value, units as ``garment params TYPE`` lists them."""
+    material: dict
+    """Unchanged material: stretch N/m, bend N*m, shear N/m."""
+    betas: np.ndarray
+    """(10,) float64, the target body B'."""
+    verts: np.ndarray
+    """(V, 3) float32 metres: the model's predicted drape of (G', material, B') (template topology)."""
+    naive_verts: np.ndarray
+    """(V, 3) float32 metres: the predicted drape of the naive design (G, material, B')."""
+    style_distance: float
+    """|| 𝒢(G', B') - 𝒢(G, B) || in the Siamese style embedding (the units of HOG distances)."""
+    naive_style_distance: float
+    """|| 𝒢(G, B') - 𝒢(G, B) ||: the naive design's distance; never below ``style_distance``."""
+    iterations: int
+    """L-BFGS-B iterations."""
+    evaluations: int
+    """Objective and gradient evaluations."""
+    converged: bool
+    """L-BFGS-B met its tolerance before ``max_iter``."""
+    sewable: bool | None
+    """The returned G' builds a sewable pattern on B' (``make_sample``); None: not checked."""
+    fallback: float | None = None
+    """None: the optimum was used. A number t in [0, 1): the optimum was not sewable and the
+    result is naive + t (optimum - naive) in unit space (0: the naive G itself)."""
+    note: str = ""
+    """Why a fallback happened (the pattern module's message), empty otherwise."""
+
+    def to_dict(self) -> dict:
+        """JSON-ready figures (no meshes)."""
+        return {
+            "params": dict(self.params), "material": dict(self.material), "betas": [float(b) for b in self.betas],
+            "style_distance": float(self.style_distance), "naive_style_distance": float(self.naive_style_distance),
+            "iterations": int(self.iterations), "evaluations": int(self.evaluations), "converged": bool(self.converged),
+            "sewable": self.sewable, "fallback": self.fallback, "note": self.note,
+        }
+
+
+# ---------------------------------------------------------------- input checks
+
+
+def _numbers(values: Any, specs: Sequence[dict], what: str) -> np.ndarray:
+    """A dict (name -> value, missing names take defaults) or a vector in the specs' order
+    -> (d,) float64, every value a finite number inside its declared range."""
+    names = [s["name"] for s in specs]
+    if values is None:
+        out = np.array([float(s["default"]) for s in specs])
+    elif isinstance(values, Mapping):
+        unknown = [k for k in values if k not in names]
+        if unknown:
+            raise ParameterError(f"unknown {what} parameter(s) {echo_names(unknown)}; known: {', '.join(names)}")
+        out = np.empty(len(specs))
+        for j, s in enumerate(specs):
+            v = values.get(s["name"], s["default"])
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                raise ParameterError(f"{what} parameter {s['name']} must be a number, got {clip(v)}")
+            out[j] = float(v)
+    else:
+        try:
+            out = np.asarray(values, np.float64)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{what} parameters must be a mapping of name to number or {len(specs)} numbers") from None
+        if out.ndim != 1 or out.shape[0] != len(specs):
+            raise ParameterError(f"{what} takes {len(specs)} values ({', '.join(names)}), got shape {out.shape}")
+    for j, s in enumerate(specs):
+        v, lo, hi = float(out[j]), float(s["low"]), float(s["high"])
+        if not math.isfinite(v):
+            raise ParameterError(f"{what} parameter {s['name']} is {v}, must be a finite number")
+        tol = 1e-9 * max(1.0, abs(hi - lo))
+        if v < lo - tol or v > hi + tol:
+            raise ParameterError(f"{what} parameter {s['name']} = {v:g} is out of range [{lo:g}, {hi:g}] {s.get('unit', '')}".rstrip())
+        out[j] = min(max(v, lo), hi)
+    return out
+
+
+def _target_betas(targets: Any) -> np.ndarray:
+    """(n, 10) or (10,) target bodies -> (n, 10) float64, each inside the body box."""
+    from garment_ops.body import NUM_BETAS, validate_betas
+
+    try:
+        t = np.asarray(targets, np.float64)
+    except (TypeError, ValueError):
+        raise ParameterError(f"target bodies must be an (n, {NUM_BETAS}) array of numbers") from None
+    if t.ndim == 1:
+        t = t[None]
+    if t.ndim != 2 or t.shape[1] != NUM_BETAS:
+        raise ParameterError(f"target bodies must be (n, {NUM_BETAS}) betas, got shape {t.shape}")
+    if not 1 <= len(t) <= MAX_TARGETS:
+        raise ParameterError(f"retarget to 1 to {MAX_TARGETS} bodies at once, got {len(t)}")
+    for i, row in enumerate(t):
+        try:
+            validate_betas(row)
+        except ParameterError as exc:
+            raise ParameterError(f"target body {i}: {exc}") from None
+    return t
+
+
+def _max_iter(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= int(value) <= MAX_ITER_LIMIT:
+        raise ParameterError(f"max_iter must be an integer in [1, {MAX_ITER_LIMIT}], got {clip(value)}")
+    return int(value)
+
+
+# ---------------------------------------------------------------- the objective
+
+
+class _TorchPath:
+    """u (n, p) in [0, 1] -> 𝒢(f_L2M(f_P2L(u))) (n, style_dim) on float64 eval-mode copies of
+    the model's networks whose weights carry no gradient; the gradient is taken w.r.t. the
+    garment part of u only (torch autograd). The reference path, for any block structure."""
+
+    def __init__(self, model: GarmentModel):
+        import torch
+
+        self.torch = torch
+        parts = [copy.deepcopy(m).double().eval() for m in (model.net.p2l, model.net.l2m, model.net.style)]
+        for m in parts:
+            for w in m.parameters():
+                w.requires_grad_(False)
+        self.parts = parts
+
+    def _forward(self, u):
+        for m in self.parts:
+            u = m(u)
+        return u
+
+    def embed(self, u: np.ndarray) -> np.ndarray:
+        torch = self.torch
+        with torch.no_grad():
+            return self._forward(torch.as_tensor(np.atleast_2d(u), dtype=torch.float64)).numpy()
+
+    def loss_grad(self, u: np.ndarray, gs: slice, s0: np.ndarray) -> tuple[float, np.ndarray]:
+        """Squared style distance of u (p,) to s0 (style_dim,) and its gradient w.r.t. u[gs]."""
+        torch = self.torch
+        base = torch.as_tensor(u[None], dtype=torch.float64)
+        with torch.enable_grad():
+            xg = base[:, gs].clone().requires_grad_(True)
+            full = torch.cat([base[:, :gs.start], xg, base[:, gs.stop:]], 1)
+            loss = ((self._forward(full) - torch.as_tensor(s0[None], dtype=torch.float64)) ** 2).sum()
+            (grad,) = torch.autograd.grad(loss, xg)
+        return float(loss.detach()), grad.numpy()[0].copy()
+
+
+class _NumpyPath:
+    """The same function and gradient with numpy float64 and a hand-written backward pass,
+    for the blocks :func:`~garment_ops.learn.model.mlp` builds without LayerNorm (Linear,
+    ReLU, eval-mode BatchNorm as an affine map, Dropout as identity, skip connections).
+    At one body per call torch's per-layer overhead dominates: this is ~10x faster.
+    :meth:`compile` returns None for any other structure (the torch path is used then)."""
+
+    def __init__(self, layers: list):
+        self.layers = layers
+        """Per block: (W (out, in), b (out,), relu, scale (out,) or None, shift (out,) or None, skip)."""
+
+    @classmethod
+    def compile(cls, model: GarmentModel) -> "_NumpyPath | None":
+        import torch.nn as nn
+
+        layers = []
+        for seq in (model.net.p2l, model.net.l2m, model.net.style):
+            for block in seq:
+                lin, post = getattr(block, "linear", None), getattr(block, "post", None)
+                if not isinstance(lin, nn.Linear) or not isinstance(post, nn.Sequential):
+                    return None
+                W = lin.weight.detach().double().numpy().copy()
+                bias = lin.bias.detach().double().numpy().copy()
+                relu, scale, shift = False, None, None
+                for i, mod in enumerate(post):
+                    if isinstance(mod, nn.ReLU) and i == 0:
+                        relu = True
+                    elif isinstance(mod, nn.BatchNorm1d) and relu and scale is None and mod.track_running_stats:
+                        var = mod.running_var.detach().double().numpy()
+                        mean = mod.running_mean.detach().double().numpy()
+                        g = mod.weight.detach().double().numpy() if mod.affine else np.ones_like(var)
+                        beta = mod.bias.detach().double().numpy() if mod.affine else np.zeros_like(var)
+                        scale = g / np.sqrt(var + mod.eps)
+                        shift = beta - mean * scale
+                    elif isinstance(mod, nn.Dropout):
+                        continue
+                    else:
+                        return None
+                layers.append((W, bias, relu, scale, shift, bool(block.skip)))
+        return cls(layers)
+
+    def _forward(self, x: np.ndarray, keep: bool):
+        tape = []
+        for W, b, relu, scale, shift, skip in self.layers:
+            z = x @ W.T + b
+            mask = z > 0 if relu else None
+            y = z * mask if relu else z
+            if scale is not None:
+                y = y * scale + shift
+            tape.append(mask)
+            x = x + y if skip else y
+        return x, (tape if keep else None)
+
+    def embed(self, u: np.ndarray) -> np.ndarray:
+        return self._forward(np.atleast_2d(np.asarray(u, np.float64)), False)[0]
+
+    def loss_grad(self, u: np.ndarray, gs: slice, s0: np.ndarray) -> tuple[float, np.ndarray]:
+        out, tape = self._forward(np.asarray(u, np.float64)[None], True)
+        r = out - s0[None]
+        g = 2.0 * r
+        for (W, _, relu, scale, _, skip), mask in zip(reversed(self.layers), reversed(tape)):
+            gy = g * scale if scale is not None else g
+            if relu:
+                gy = gy * mask
+            gx = gy @ W
+            g = g + gx if skip else gx
+        return float((r * r).sum()), g[0, gs].copy()
+
+
+def _style_of_design(model: GarmentModel, backend: str = "auto"):
+    """The objective's function object: "numpy" (fast), "torch" (reference), or "auto" (numpy where it applies)."""
+    if backend not in ("auto", "numpy", "torch"):
+        raise ParameterError(f"backend must be auto, numpy or torch, got {clip(backend)}")
+    model.net.eval()
+    if backend != "torch":
+        fast = _NumpyPath.compile(model)
+        if fast is not None:
+            return fast
+        if backend == "numpy":
+            raise GarmentError("this model's blocks have no numpy path (LayerNorm or unknown layers): use backend torch")
+    return _TorchPath(model)
+
+
+def _optimise(f, u_fixed: np.ndarray, g_slice: slice, target_style: np.ndarray, max_iter: int):
+    """L-BFGS-B on the garment part of one unit vector u_fixed (p,), inside [0, 1].
+    Returns (x (d_G,), scipy result)."""
+    from scipy.optimize import minimize
+
+    def fun(x: np.ndarray):
+        u = u_fixed.copy()
+        u[g_slice] = x
+        return f.loss_grad(u, g_slice, target_style)
+
+    x0 = np.clip(u_fixed[g_slice], 0.0, 1.0)
+    res = minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * len(x0),
+                   options={"maxiter": max_iter, "ftol": FTOL, "gtol": GTOL, "maxcor": 10})
+    return np.clip(res.x, 0.0, 1.0), res
+
+
+# ---------------------------------------------------------------- sewability
+
+
+def _sewable(model: GarmentModel, g_units: np.ndarray, material: dict, measurements, betas: np.ndarray,
+             resolution: str) -> str:
+    """'' when the design builds a sewable pattern on the body, else the pattern module's message."""
+    from garment_ops.patterns import make_sample
+
+    params = {s["name"]: float(v) for s, v in zip(model.space.param_specs, g_units)}
+    try:
+        make_sample(model.garment_type, params, measurements, material, resolution, betas=betas)
+    except GarmentError as exc:
+        return str(exc) or type(exc).__name__
+    return ""
+
+
+def _units(model: GarmentModel, x: np.ndarray) -> np.ndarray:
+    """Garment part in unit space (d_G,) -> values (d_G,) in their units, clipped to the box."""
+    g = model.space._value(np.clip(x, 0.0, 1.0)[None], model.space.param_specs)[0]
+    lo = np.array([float(s["low"]) for s in model.space.param_specs])
+    hi = np.array([float(s["high"]) for s in model.space.param_specs])
+    return np.clip(g, lo, hi)
+
+
+# ---------------------------------------------------------------- the entry point
+
+
+def source_drape(model: GarmentModel, params, material, betas) -> np.ndarray:
+    """The model's predicted drape of the source design (G, material, B): (V, 3) float32 metres."""
+    g, mat, b = _checked_design(model, params, material, betas)
+    return model.from_params(g, mat, b)
+
+
+def _checked_design(model: GarmentModel, params, material, betas):
+    from garment_ops.body import validate_betas
+
+    what = model.garment_type
+    g = _numbers(params, model.space.param_specs, what)
+    mat = _numbers(material, model.space.material_specs, "material")
+    try:
+        b = validate_betas(betas)
+    except ParameterError as exc:
+        raise ParameterError(f"source body: {exc}") from None
+    return g, mat, b
+
+
+def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter: int = DEFAULT_MAX_ITER,
+             check_sewable: bool = True, resolution: str = "coarse", backend: str = "auto") -> list[RetargetResult]:
+    """Retarget the design (G, material, B) to each target body, keeping its style.
+
+    model: the garment type's :class:`GarmentModel`.
+    params: G, a dict name -> value in the units of ``garment params TYPE`` (missing names
+        take the defaults) or (d_G,) values in the model's order; every value inside its range.
+    material: a dict (stretch N/m, bend N*m, shear N/m; missing ones default), (3,) values,
+        or None for the defaults. Kept fixed.
+    betas: (10,) the source body B, inside the body box (|b_i| <= 1).
+    targets: (n, 10) or (10,) target bodies B', 1 <= n <= MAX_TARGETS, each inside the box.
+    max_iter: L-BFGS-B iterations per body.
+    check_sewable: build each G' on its body with the pattern module (``make_sample``) and
+        fall back towards the naive G when it is not sewable.
+    resolution: template resolution of that check ("coarse" or "default").
+    backend: how the objective's gradient is computed: "auto" (numpy where the blocks allow,
+        else torch), "numpy" or "torch" (autograd on float64 copies; the reference).
+
+    Returns one :class:`RetargetResult` per target, in order. Raises :class:`ParameterError`
+    (a :class:`GarmentError`) naming the problem for unknown names, non-numbers, NaN, values
+    out of range, wrong shapes or bodies outside the box.
+    """
+    max_iter = _max_iter(max_iter)
+    if resolution not in ("coarse", "default"):
+        raise ParameterError(f"resolution must be coarse or default, got {clip(resolution)}")
+    g, mat, b = _checked_design(model, params, material, betas)
+    tb = _target_betas(targets)
+    sp = model.space
+    gs = sp.slices()["garment"]
+    mat_dict = {s["name"]: float(v) for s, v in zip(sp.material_specs, mat)}
+    f = _style_of_design(model, backend)
+    s0 = f.embed(sp.normalise(g[None], mat[None], b[None]))[0]
+    if check_sewable:
+        from garment_ops.body import make_body, measure
+
+    out = []
+    for bt in tb:
+        u = sp.normalise(g[None], mat[None], bt[None])[0]
+        x0 = np.clip(u[gs], 0.0, 1.0)
+        x, res = _optimise(f, u, gs, s0, max_iter)
+
+        def dist(xg: np.ndarray) -> float:
+            uu = u.copy()
+            uu[gs] = xg
+            return float(np.linalg.norm(f.embed(uu)[0] - s0))
+
+        def values(xg: np.ndarray) -> np.ndarray:
+            return g.copy() if np.array_equal(xg, x0) else _units(model, xg)
+
+        d_naive, d_opt = dist(x0), dist(x)
+        if not d_opt <= d_naive:  # L-BFGS-B only accepts descent steps; a guard for NaN or rounding
+            x, d_opt = x0, d_naive
+        fallback, note, sewable = None, "", None
+        if check_sewable:
+            sewable = True
+            m = measure(make_body(bt))
+            msg = _sewable(model, values(x), mat_dict, m, bt, resolution)
+            if msg:
+                note = msg
+                naive_msg = _sewable(model, g, mat_dict, m, bt, resolution) if np.any(x != x0) else msg
+                if naive_msg:
+                    sewable = False
+                    note = f"neither the retargeted nor the naive design is sewable on this body: {msg}"
+                else:
+                    lo_t, hi_t = 0.0, 1.0
+                    for _ in range(BISECT_STEPS):
+                        mid = 0.5 * (lo_t + hi_t)
+                        if _sewable(model, values(x0 + mid * (x - x0)), mat_dict, m, bt, resolution):
+                            hi_t = mid
+                        else:
+                            lo_t = mid
+                    xt = x0 + lo_t * (x - x0)
+                    dt = dist(xt)
+                    if dt > d_naive:
+                        xt, dt, lo_t = x0, d_naive, 0.0
+                    x, d_opt, fallback = xt, dt, float(lo_t)
+        gu = values(x)
+        verts = model.from_params(gu, mat, bt)
+        naive = model.from_params(g, mat, bt)
+        out.append(RetargetResult(
+            {s["name"]: float(v) for s, v in zip(sp.param_specs, gu)}, dict(mat_dict), bt.copy(), verts, naive,
+            d_opt, d_naive, int(res.nit), int(res.nfev), bool(res.success), sewable, fallback, note))
+    return out
