@@ -1,4 +1,5 @@
-"""``garment train|evaluate|retrain``: the shared shape space on Ray Train, its Table 1, scheduled retraining."""
+"""``garment train|evaluate|retrain|retarget``: the shared shape space on Ray Train, its Table 1, scheduled
+retraining, style-preserving retargeting of a design to other bodies."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import argparse
 
 def register(subparsers) -> None:
     from workflows.evaluate import add_eval_args  # light: Ray, torch and MLflow load when a command runs
+    from workflows.retarget import add_retarget_args
     from workflows.train import add_train_args
 
     t = subparsers.add_parser(
@@ -30,6 +32,14 @@ def register(subparsers) -> None:
     r.add_argument("args", nargs=argparse.REMAINDER, help="flags of python -m workflows.retrain")
     r.set_defaults(handler=run_retrain)
 
+    g = subparsers.add_parser(
+        "retarget", help="carry a design to other bodies, keeping its look (style-preserving retargeting)",
+        description="Find for each target body the garment parameters whose predicted drape is closest in style "
+        "(the model's Siamese metric) to the design's drape on its own body; writes the parameters, the retargeted "
+        "and the naive drapes (OBJ with UVs) per body into DIR.")
+    add_retarget_args(g)
+    g.set_defaults(handler=run_retarget)
+
 
 def run_train(args: argparse.Namespace) -> int:
     from workflows.train import train_from_args
@@ -47,3 +57,9 @@ def run_retrain(args: argparse.Namespace) -> int:
     from workflows.retrain import main
 
     return main(args.args)
+
+
+def run_retarget(args: argparse.Namespace) -> int:
+    from workflows.retarget import retarget_from_args
+
+    return retarget_from_args(args)
