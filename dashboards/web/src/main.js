@@ -1,0 +1,568 @@
+// The designers' page: wires the panels (sketch, 3D view, sliders, pattern, retarget,
+// simulate, export) to the state in state.js and the service through api.js.
+
+import "./style.css";
+import { activity, api, latestOnly } from "./api.js";
+import { download, objText } from "./export.js";
+import { Sliders } from "./sliders.js";
+import { SketchPad } from "./sketch.js";
+import { checksum, design, state, toTypedMesh } from "./state.js";
+import { TEXTURES, fabricTexture, swatch } from "./textures.js";
+import { Stage } from "./viewer.js";
+
+const $ = (id) => document.getElementById(id);
+
+// ---------------------------------------------------------------- status bar
+
+const errors = [];
+
+function setStatus(message, kind = "info") {
+  const el = $("status");
+  el.textContent = message;
+  el.dataset.kind = kind;
+  if (kind === "error") errors.push(message);
+}
+
+function reportError(err, what) {
+  const msg = err && err.message ? err.message : String(err);
+  setStatus(what ? `${what}: ${msg}` : msg, "error");
+  console.warn(what, err);
+}
+
+window.addEventListener("error", (e) => {
+  if (/ResizeObserver loop/.test(String(e.message))) return; // benign: a resize settled on the next frame
+  reportError(e.error || e.message, "Page error");
+});
+window.addEventListener("unhandledrejection", (e) => reportError(e.reason, "Page error"));
+
+// ---------------------------------------------------------------- test hook
+
+let meshVersion = 0;
+let bodyVersion = 0;
+window.__garment = {
+  state,
+  errors,
+  get meshVersion() {
+    return meshVersion;
+  },
+  get bodyVersion() {
+    return bodyVersion;
+  },
+  /** Requests in flight or queued; 0 when the page is settled. */
+  get inflight() {
+    return activity.inflight;
+  },
+  /** Checksum of the shown garment's vertices. */
+  checksum() {
+    return checksum(shownGarment()?.vertices);
+  },
+  vertexCount() {
+    const m = shownGarment();
+    return m ? m.vertices.length / 3 : 0;
+  },
+  ready: false,
+};
+
+// ---------------------------------------------------------------- panels
+
+const stage = new Stage($("viewer"));
+const retargetStage = new Stage($("retarget-view"), { spacing: 1.15 });
+const sliders = new Sliders($("sliders"), onSlider);
+const pad = new SketchPad($("sketch-canvas"), () => {
+  $("infer").disabled = false;
+});
+
+function shownGarment() {
+  if (state.view === "simulated" && state.simulated) return state.simulated.mesh;
+  return state.predicted;
+}
+
+function showGarment() {
+  const m = shownGarment();
+  stage.setGarment(0, m);
+  meshVersion++;
+  const info = m ? `${m.vertices.length / 3} vertices · ${m.faces.length / 3} triangles` : "";
+  const which = state.view === "simulated" && state.simulated ? "simulated" : "predicted";
+  const stale = which === "simulated" && state.simulated.generation !== state.generation ? " (for an earlier design)" : "";
+  $("mesh-info").textContent = m ? `${which} drape${stale} · ${info}` : "";
+}
+
+function setView(view) {
+  state.view = view === "simulated" && state.simulated ? "simulated" : "predicted";
+  for (const v of ["predicted", "simulated"]) {
+    const b = $(`view-${v}`);
+    b.classList.toggle("active", state.view === v);
+    b.setAttribute("aria-pressed", String(state.view === v));
+  }
+  showGarment();
+}
+
+// ---------------------------------------------------------------- requests
+
+let bodyRequest = 0;
+let bodyApplied = 0;
+
+const drapeChannel = latestOnly(
+  async (gen) => {
+    const r = await api.drape(design());
+    if (gen < (state.predicted?.generation ?? -1)) return; // an answer for an older design
+    state.predicted = { ...toTypedMesh(r.mesh), generation: gen };
+    if (r.model_version != null) setModelVersion(r.model_version);
+    if (state.view === "simulated") state.view = "predicted";
+    setView(state.view);
+    setStatus(`Draped the ${state.type} (${state.predicted.vertices.length / 3} vertices).`, "ok");
+    patternChannel(gen);
+  },
+  (err) => reportError(err, "Drape"),
+  { delayMs: 15 },
+);
+
+const bodyChannel = latestOnly(
+  async ({ betas, n }) => {
+    const r = await api.body(betas);
+    if (n < bodyApplied) return;
+    bodyApplied = n;
+    state.body = toTypedMesh(r.mesh);
+    stage.setBody(0, state.body);
+    bodyVersion++;
+  },
+  (err) => reportError(err, "Body"),
+  { delayMs: 15 },
+);
+
+const patternChannel = latestOnly(
+  async (gen) => {
+    if (gen !== state.generation) return; // the design moved on; a newer request follows
+    const r = await api.pattern(design());
+    if (gen !== state.generation) return;
+    state.pattern = { svg: r.svg, dxf: r.dxf, generation: gen };
+    showPattern(r.svg);
+  },
+  (err) => reportError(err, "Pattern"),
+  { delayMs: 250 },
+);
+
+function requestBody() {
+  bodyRequest++;
+  bodyChannel({ betas: [...state.betas], n: bodyRequest });
+}
+
+function changed({ body = false } = {}) {
+  state.generation++;
+  drapeChannel(state.generation);
+  if (body) requestBody();
+}
+
+function setModelVersion(v) {
+  state.modelVersion = v;
+  $("model-version").textContent = v != null ? `model v${v}` : "";
+}
+
+// ---------------------------------------------------------------- sliders
+
+function onSlider(group, name, value) {
+  if (group === "garment") state.params[name] = value;
+  else if (group === "material") state.material[name] = value;
+  else if (group === "body") {
+    const names = state.schema.body?.names || state.betas.map((_, i) => `beta${i}`);
+    const i = names.indexOf(name);
+    if (i >= 0) state.betas[i] = value;
+  }
+  changed({ body: group === "body" });
+}
+
+function defaults(specs) {
+  return Object.fromEntries((specs || []).map((s) => [s.name, s.default]));
+}
+
+function selectType(type) {
+  state.type = type;
+  $("type").value = type;
+  state.params = defaults(state.schema.types[type]?.params);
+  sliders.build(state.schema, type);
+  sliders.setValues("material", state.material);
+  sliders.setValues("body", state.betas);
+  state.simulated = null;
+  $("view-simulated").disabled = true;
+  $("sim-quality").hidden = true;
+  $("sim-status").textContent = "";
+  state.retarget = null;
+  retargetStage.setCount(0);
+  retargetStage.requestRender();
+  $("retarget-results").replaceChildren();
+  setModelVersion(state.schema.types[type]?.model_version ?? null);
+  changed();
+}
+
+// ---------------------------------------------------------------- pattern view
+
+function showPattern(svgText) {
+  const host = $("pattern");
+  const doc = new DOMParser().parseFromString(svgText, "image/svg+xml");
+  const svg = doc.documentElement;
+  if (!svg || svg.nodeName.toLowerCase() !== "svg" || doc.querySelector("parsererror")) {
+    host.textContent = "The service sent a pattern this page cannot show (export it as SVG to look at it).";
+    return;
+  }
+  svg.querySelectorAll("script, foreignObject").forEach((n) => n.remove());
+  svg.querySelectorAll("*").forEach((n) => {
+    for (const a of [...n.attributes]) if (/^on/i.test(a.name)) n.removeAttribute(a.name);
+  });
+  if (!svg.getAttribute("viewBox")) {
+    const w = parseFloat(svg.getAttribute("width"));
+    const h = parseFloat(svg.getAttribute("height"));
+    if (w > 0 && h > 0) svg.setAttribute("viewBox", `0 0 ${w} ${h}`);
+  }
+  svg.removeAttribute("width");
+  svg.removeAttribute("height");
+  svg.setAttribute("preserveAspectRatio", "xMidYMid meet");
+  host.replaceChildren(document.importNode(svg, true));
+}
+
+// ---------------------------------------------------------------- sketch -> design
+
+async function infer() {
+  if (pad.isEmpty()) {
+    setStatus("Draw a sketch on the canvas or upload a PNG/JPEG first.", "error");
+    return;
+  }
+  const btn = $("infer");
+  btn.disabled = true;
+  setStatus(`Reading the sketch as a ${state.type}…`, "busy");
+  try {
+    const image = await pad.sketchBlob();
+    const r = await api.sketch(state.type, image);
+    state.inferred = r;
+    const img = $("normalised-sketch");
+    if (r.sketch_png_base64) {
+      img.src = `data:image/png;base64,${r.sketch_png_base64}`;
+      img.hidden = false;
+      $("normalised-caption").textContent = "What the model reads: your sketch, cropped, centred and redrawn at 224 px.";
+    }
+    state.params = { ...defaults(state.schema.types[state.type]?.params), ...(r.params || {}) };
+    if (r.material) state.material = { ...state.material, ...r.material };
+    const betasChanged = Array.isArray(r.betas) && r.betas.some((b, i) => b !== state.betas[i]);
+    if (Array.isArray(r.betas)) state.betas = [...r.betas];
+    sliders.setValues("garment", state.params);
+    sliders.setValues("material", state.material);
+    sliders.setValues("body", state.betas);
+    state.generation++;
+    const gen = state.generation;
+    if (r.mesh) {
+      state.predicted = { ...toTypedMesh(r.mesh), generation: gen };
+      setView("predicted");
+      patternChannel(gen);
+    } else {
+      drapeChannel(gen);
+    }
+    if (r.model_version != null) setModelVersion(r.model_version);
+    if (betasChanged || !state.body) requestBody();
+    setStatus(`Inferred a ${r.type || state.type} from the sketch: pattern, material and body set; drag the sliders to refine.`, "ok");
+  } catch (err) {
+    reportError(err, "Infer");
+  } finally {
+    btn.disabled = false;
+  }
+}
+
+// ---------------------------------------------------------------- retarget
+
+/** Three preset bodies, as fractions of the betas' bound: taller/larger, smaller, another shape. */
+const PRESET_TARGETS = [
+  [0.8, 0, 0, 0, 0, 0, 0, 0, 0, 0],
+  [-0.8, 0, 0, 0, 0, 0, 0, 0, 0, 0],
+  [0, 0.8, -0.4, 0, 0, 0, 0, 0, 0, 0],
+];
+
+function presetTargets() {
+  const bound = state.schema.body?.bound ?? 1;
+  const n = state.betas.length;
+  return PRESET_TARGETS.map((b) => Array.from({ length: n }, (_, i) => Number(((b[i] ?? 0) * bound).toFixed(3))));
+}
+
+function randomTargets() {
+  const bound = state.schema.body?.bound ?? 2.5;
+  const n = state.schema.body?.n_betas ?? 10;
+  const gauss = () => Math.sqrt(-2 * Math.log(1 - Math.random())) * Math.cos(2 * Math.PI * Math.random());
+  // N(0, 1) in units of half the bound, clipped into the valid box
+  return [0, 1, 2].map(() => Array.from({ length: n }, () => Math.max(-bound, Math.min(bound, Number((0.5 * bound * gauss()).toFixed(3))))));
+}
+
+async function retarget(targets) {
+  const btn = $("retarget");
+  btn.disabled = true;
+  setStatus(`Retargeting the ${state.type} to ${targets.length} bodies…`, "busy");
+  try {
+    const r = await api.retarget(design(), targets);
+    const results = r.results || [];
+    const bodies = await Promise.all(results.map((res) => api.body(res.betas)));
+    state.retarget = results;
+    retargetStage.setCount(results.length);
+    results.forEach((res, i) => {
+      retargetStage.setBody(i, toTypedMesh(bodies[i].mesh));
+      retargetStage.setGarment(i, toTypedMesh(res.mesh));
+    });
+    retargetStage.frame();
+    const list = $("retarget-results");
+    list.replaceChildren(
+      ...results.map((res, i) => {
+        const li = document.createElement("li");
+        li.dataset.testid = `retarget-result-${i}`;
+        const d = Number(res.style_distance);
+        const n = Number(res.naive_style_distance);
+        const big = res.betas
+          .map((b, k) => [k, b])
+          .filter(([, b]) => Math.abs(b) >= 0.2 * (state.schema.body?.bound ?? 1))
+          .map(([k, b]) => `β${k} ${b > 0 ? "+" : ""}${b.toFixed(2)}`)
+          .join(", ");
+        const better = Number.isFinite(d) && Number.isFinite(n) ? (d <= n ? "keeps the style better than" : "keeps the style less well than") : "vs";
+        const head = document.createElement("strong");
+        head.textContent = `Body ${i + 1}`;
+        const span = document.createElement("span");
+        span.textContent = ` (${big || "mean body"}): style distance ${d.toFixed(3)} ${better} copying the parameters (${n.toFixed(3)})`;
+        li.append(head, span);
+        return li;
+      }),
+    );
+    $("retarget-hint").hidden = results.length > 0;
+    setStatus(`Retargeted to ${results.length} bodies (left to right as listed).`, "ok");
+  } catch (err) {
+    reportError(err, "Retarget");
+  } finally {
+    btn.disabled = false;
+  }
+}
+
+// ---------------------------------------------------------------- simulate
+
+let simToken = 0;
+
+function showQuality(q) {
+  const table = $("sim-quality");
+  table.replaceChildren();
+  const rows = [];
+  const walk = (obj, prefix) => {
+    for (const [k, v] of Object.entries(obj || {})) {
+      const key = prefix ? `${prefix}.${k}` : k;
+      if (v && typeof v === "object" && !Array.isArray(v)) walk(v, key);
+      else rows.push([key, v]);
+    }
+  };
+  walk(q, "");
+  for (const [k, v] of rows) {
+    const tr = document.createElement("tr");
+    const th = document.createElement("th");
+    th.textContent = k.replaceAll("_", " ");
+    const td = document.createElement("td");
+    td.textContent = typeof v === "number" ? String(Number(v.toPrecision(4))) : Array.isArray(v) ? v.join(", ") : String(v);
+    tr.append(th, td);
+    table.appendChild(tr);
+  }
+  table.hidden = rows.length === 0;
+}
+
+async function simulate() {
+  const token = ++simToken;
+  const gen = state.generation;
+  const btn = $("simulate");
+  const prog = $("sim-progress");
+  const label = $("sim-status");
+  btn.disabled = true;
+  prog.hidden = false;
+  prog.removeAttribute("value");
+  label.textContent = "submitting…";
+  $("sim-quality").hidden = true;
+  setStatus(`Simulating the ${state.type} on the body…`, "busy");
+  try {
+    const { id } = await api.simulate(design());
+    let wait = 500;
+    for (;;) {
+      if (token !== simToken) return;
+      const s = await api.simulation(id);
+      const t = s.elapsed_s != null ? ` · ${Number(s.elapsed_s).toFixed(1)} s` : "";
+      label.textContent = `${s.status}${t}`;
+      label.dataset.status = s.status;
+      if (s.status === "done") {
+        state.simulated = { mesh: toTypedMesh(s.mesh), quality: s.quality || {}, generation: gen, id };
+        prog.value = 1;
+        prog.max = 1;
+        $("view-simulated").disabled = false;
+        showQuality(state.simulated.quality);
+        setView("simulated");
+        setStatus(`Simulated in ${Number(s.elapsed_s ?? 0).toFixed(1)} s; showing the simulated drape (toggle Predicted / Simulated).`, "ok");
+        return;
+      }
+      if (s.status === "failed") {
+        prog.hidden = true;
+        setStatus(`Simulate: ${s.error || "the simulation failed"}`, "error");
+        return;
+      }
+      await new Promise((r) => setTimeout(r, wait));
+      wait = Math.min(2000, wait * 1.5);
+    }
+  } catch (err) {
+    prog.hidden = true;
+    label.textContent = "";
+    reportError(err, "Simulate");
+  } finally {
+    if (token === simToken) btn.disabled = false;
+  }
+}
+
+// ---------------------------------------------------------------- exports
+
+function designJson() {
+  return {
+    type: state.type,
+    params: { ...state.params },
+    material: { ...state.material },
+    betas: [...state.betas],
+    model_version: state.modelVersion,
+  };
+}
+
+async function currentPattern() {
+  if (state.pattern && state.pattern.generation === state.generation) return state.pattern;
+  const gen = state.generation;
+  const r = await api.pattern(design());
+  state.pattern = { svg: r.svg, dxf: r.dxf, generation: gen };
+  return state.pattern;
+}
+
+async function exporting(what, fn) {
+  try {
+    await fn();
+    setStatus(`Exported ${what}.`, "ok");
+  } catch (err) {
+    reportError(err, `Export ${what}`);
+  }
+}
+
+function wireExports() {
+  $("export-obj").addEventListener("click", () =>
+    exporting("OBJ", async () => {
+      const m = shownGarment();
+      if (!m) throw new Error("there is no garment to export yet");
+      const which = state.view === "simulated" && state.simulated ? "simulated" : "predicted";
+      const header = `garment-ops ${which} ${state.type} drape\ndesign ${JSON.stringify(designJson())}`;
+      download(objText(m, header), `${state.type}-${which}.obj`, "text/plain");
+    }),
+  );
+  $("export-glb").addEventListener("click", () =>
+    exporting("glTF", async () => download(await api.drapeGlb(design()), `${state.type}-predicted.glb`, "model/gltf-binary")),
+  );
+  $("export-svg").addEventListener("click", () =>
+    exporting("SVG", async () => download((await currentPattern()).svg, `${state.type}-pattern.svg`, "image/svg+xml")),
+  );
+  $("export-dxf").addEventListener("click", () =>
+    exporting("DXF", async () => download((await currentPattern()).dxf, `${state.type}-pattern.dxf`, "application/dxf")),
+  );
+  $("export-json").addEventListener("click", () =>
+    exporting("JSON", async () => download(JSON.stringify(designJson(), null, 2), `${state.type}-design.json`, "application/json")),
+  );
+}
+
+// ---------------------------------------------------------------- fabric
+
+function applyFabric() {
+  const t = state.texture;
+  stage.setFabric(fabricTexture(t.name, t.tileCm), t.color);
+  retargetStage.setFabric(fabricTexture(t.name, t.tileCm), t.color);
+  document.querySelectorAll("#textures button").forEach((b) => {
+    b.classList.toggle("active", b.dataset.texture === t.name);
+    b.setAttribute("aria-checked", String(b.dataset.texture === t.name));
+    b.style.backgroundImage = `url(${swatch(b.dataset.texture, t.color)})`;
+  });
+  $("tile-cm-value").textContent = `${t.tileCm} cm`;
+}
+
+function wireFabric() {
+  const host = $("textures");
+  for (const name of TEXTURES) {
+    const b = document.createElement("button");
+    b.type = "button";
+    b.className = "swatch";
+    b.id = `texture-${name}`;
+    b.dataset.texture = name;
+    b.dataset.testid = `texture-${name}`;
+    b.title = name;
+    b.setAttribute("role", "radio");
+    b.setAttribute("aria-label", name);
+    b.addEventListener("click", () => {
+      state.texture.name = name;
+      applyFabric();
+    });
+    host.appendChild(b);
+  }
+  $("fabric-color").addEventListener("input", (e) => {
+    state.texture.color = e.target.value;
+    applyFabric();
+  });
+  $("tile-cm").addEventListener("input", (e) => {
+    state.texture.tileCm = Number(e.target.value);
+    applyFabric();
+  });
+  applyFabric();
+}
+
+// ---------------------------------------------------------------- start
+
+function wire() {
+  $("type").addEventListener("change", (e) => selectType(e.target.value));
+  $("undo").addEventListener("click", () => pad.undo());
+  $("clear").addEventListener("click", () => pad.clear());
+  $("infer").addEventListener("click", infer);
+  $("sketch-file").addEventListener("change", async (e) => {
+    const file = e.target.files && e.target.files[0];
+    e.target.value = "";
+    if (!file) return;
+    const shown = await pad.setUpload(file);
+    if (!shown) setStatus(`This browser cannot read ${file.name} as an image; sending it to the service anyway…`, "busy");
+    await infer();
+  });
+  $("view-predicted").addEventListener("click", () => setView("predicted"));
+  $("view-simulated").addEventListener("click", () => setView("simulated"));
+  $("show-body").addEventListener("change", (e) => stage.showBodies(e.target.checked));
+  $("reset-view").addEventListener("click", () => stage.frame());
+  $("retarget").addEventListener("click", () => retarget(presetTargets()));
+  $("retarget-shuffle").addEventListener("click", () => retarget(randomTargets()));
+  $("simulate").addEventListener("click", simulate);
+  wireExports();
+  wireFabric();
+}
+
+async function start() {
+  wire();
+  try {
+    state.schema = await api.types();
+  } catch (err) {
+    reportError(err, "Loading the garment types");
+    return;
+  }
+  const types = state.schema.types || {};
+  const names = Object.keys(types);
+  const sel = $("type");
+  sel.replaceChildren(
+    ...names.map((n) => {
+      const o = document.createElement("option");
+      o.value = n;
+      o.textContent = types[n].loaded === false ? `${n} (no model)` : n;
+      o.disabled = types[n].loaded === false;
+      return o;
+    }),
+  );
+  const first = names.find((n) => types[n].loaded !== false);
+  if (!first) {
+    setStatus("The service has no trained garment model loaded yet; try again once /readyz says ready.", "error");
+    return;
+  }
+  state.material = defaults(state.schema.material);
+  const nb = state.schema.body?.n_betas ?? 10;
+  state.betas = new Array(nb).fill(0);
+  selectType(first);
+  requestBody();
+  window.__garment.ready = true;
+  setStatus("Draw the garment's outline and press Infer, or move the sliders.", "info");
+}
+
+start().catch((err) => reportError(err, "Starting the page"));

@@ -1,0 +1,371 @@
+"""The designers' web page (dashboards/web) driven in headless Chromium against the real
+service (the ``service`` fixture: Ray Serve, FastAPI, small skirt and kimono models).
+
+Each test opens the page as a designer would: draws a sketch with the mouse and infers a
+design, drags sliders and watches the drape change, uploads a sketch file, exports files,
+retargets, simulates, and meets an API error. Mesh changes are read from the page's test
+hook (``window.__garment``: vertex count, checksum, versions), not from pixels, but every
+step also leaves a screenshot in ``$GARMENT_TEST_ARTIFACTS/ui/`` (default
+``test-artifacts/ui/`` in the checkout, which ignores itself).
+
+Skipped only when ``/usr/bin/chromium`` or the built page (``dashboards/web/dist``) is
+missing; ``scripts/setup.sh`` provides both. ``GARMENT_UI_URL=http://host:port/`` runs the
+tests against a service that is already up instead of starting one.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+CHROMIUM = Path("/usr/bin/chromium")
+DIST = REPO / "dashboards" / "web" / "dist"
+
+if not CHROMIUM.exists():
+    pytest.skip(f"{CHROMIUM} is not installed (scripts/setup.sh installs it)", allow_module_level=True)
+if not (DIST / "index.html").exists():
+    pytest.skip(f"the web page is not built: {DIST / 'index.html'} is missing "
+                "(cd dashboards/web && npm ci && npm run build)", allow_module_level=True)
+
+from playwright.sync_api import Page, expect, sync_playwright  # noqa: E402
+
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+ARTIFACTS = Path(os.environ.get("GARMENT_TEST_ARTIFACTS", REPO / "test-artifacts")) / "ui"
+TIMEOUT_MS = 60_000
+SIMULATION_TIMEOUT_MS = 400_000
+
+SETTLED = "() => window.__garment && window.__garment.ready && window.__garment.inflight === 0"
+
+
+def shot(page: Page, name: str) -> Path:
+    """A full-page screenshot kept as a test artifact."""
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    ignore = ARTIFACTS.parent / ".gitignore"
+    if ARTIFACTS.parent == REPO / "test-artifacts" and not ignore.exists():
+        ignore.write_text("*\n")
+    path = ARTIFACTS / f"{name}.png"
+    page.evaluate("() => window.scrollTo(0, 0)")  # a sticky header would land mid-page otherwise
+    page.screenshot(path=str(path), full_page=True)
+    print(f"screenshot: {path}")
+    return path
+
+
+def settle(page: Page, timeout: float = TIMEOUT_MS) -> None:
+    """Wait until the page has no request in flight or queued, then one frame more."""
+    page.wait_for_function(SETTLED, timeout=timeout)
+    page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+
+
+def hook(page: Page) -> dict:
+    return page.evaluate("""() => { const g = window.__garment; return {
+        vertices: g.vertexCount(), checksum: g.checksum(), meshVersion: g.meshVersion,
+        bodyVersion: g.bodyVersion, type: g.state.type, params: g.state.params,
+        material: g.state.material, betas: g.state.betas, view: g.state.view, errors: g.errors }; }""")
+
+
+def set_slider(page: Page, group: str, name: str, fraction: float) -> float:
+    """Move a slider to `fraction` of its travel the way a drag ends: value, input, change."""
+    return page.evaluate(
+        """([group, name, f]) => {
+            const el = document.querySelector(`input[data-group="${group}"][data-param="${name}"]`);
+            const lo = Number(el.min), hi = Number(el.max);
+            el.value = String(lo + f * (hi - lo));
+            el.dispatchEvent(new Event('input', {bubbles: true}));
+            el.dispatchEvent(new Event('change', {bubbles: true}));
+            return Number(el.value);
+        }""", [group, name, fraction])
+
+
+def draw_skirt(page: Page) -> None:
+    """A skirt's outline with the mouse: waistband, flared sides, a curved hem."""
+    box = page.locator("#sketch-canvas").bounding_box()
+    x0, y0, w, h = box["x"], box["y"], box["width"], box["height"]
+
+    def stroke(points):
+        page.mouse.move(x0 + points[0][0] * w, y0 + points[0][1] * h)
+        page.mouse.down()
+        for px, py in points[1:]:
+            page.mouse.move(x0 + px * w, y0 + py * h, steps=6)
+        page.mouse.up()
+
+    stroke([(0.36, 0.18), (0.64, 0.18)])                     # waist
+    stroke([(0.36, 0.24), (0.64, 0.24)])                     # waistband seam
+    stroke([(0.36, 0.18), (0.36, 0.24), (0.30, 0.5), (0.2, 0.8)])   # left side
+    stroke([(0.64, 0.18), (0.64, 0.24), (0.70, 0.5), (0.8, 0.8)])   # right side
+    stroke([(0.2, 0.8), (0.35, 0.84), (0.5, 0.85), (0.65, 0.84), (0.8, 0.8)])  # hem
+    stroke([(0.45, 0.3), (0.42, 0.6), (0.4, 0.82)])          # a fold
+
+
+def skirt_png(path: Path) -> Path:
+    """A sketch file as a designer would scan one: black outline on white, 600x800 px."""
+    from PIL import Image, ImageDraw
+
+    im = Image.new("RGB", (600, 800), "white")
+    d = ImageDraw.Draw(im)
+    d.line([(210, 120), (390, 120), (390, 160), (210, 160), (210, 120)], fill="black", width=4)
+    d.line([(210, 160), (160, 420), (90, 680)], fill="black", width=4)
+    d.line([(390, 160), (440, 420), (510, 680)], fill="black", width=4)
+    d.line([(90, 680), (200, 705), (300, 712), (400, 705), (510, 680)], fill="black", width=4)
+    d.line([(270, 200), (250, 450), (235, 700)], fill="black", width=3)
+    buf = io.BytesIO()
+    im.save(buf, "PNG")
+    path.write_bytes(buf.getvalue())
+    return path
+
+
+# ---------------------------------------------------------------- fixtures
+
+
+@pytest.fixture(scope="module")
+def ui_url(request) -> str:
+    url = os.environ.get("GARMENT_UI_URL")
+    if url:
+        return url if url.endswith("/") else url + "/"
+    return request.getfixturevalue("service")["url"]
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser, ui_url):
+    """The page loaded with its default design draped; fails on any uncaught page error."""
+    ctx = browser.new_context(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+    pg = ctx.new_page()
+    pg.set_default_timeout(TIMEOUT_MS)
+    page_errors: list[str] = []
+    pg.on("pageerror", lambda e: page_errors.append(str(e)))
+    pg.goto(ui_url)
+    settle(pg)
+    assert hook(pg)["vertices"] > 0, pg.text_content("#status")
+    yield pg
+    ctx.close()
+    assert not page_errors, f"uncaught errors in the page: {page_errors}"
+
+
+def choose_skirt(page: Page) -> None:
+    page.select_option("#type", "skirt")
+    settle(page)
+    assert hook(page)["type"] == "skirt"
+
+
+# ---------------------------------------------------------------- tests
+
+
+def test_page_loads_with_a_default_drape(page, ui_url):
+    h = hook(page)
+    assert h["vertices"] > 0 and h["bodyVersion"] >= 1
+    assert page.locator("#viewer canvas").count() == 1
+    types = page.eval_on_selector_all("#type option", "os => os.map(o => [o.value, o.disabled])")
+    assert ("skirt", False) in [tuple(t) for t in types]
+    # every parameter of the type, of the material and every beta has its slider
+    schema = page.evaluate("() => window.__garment.state.schema")
+    for p in schema["types"][h["type"]]["params"]:
+        el = page.locator(f'input[data-group="garment"][data-param="{p["name"]}"]')
+        assert el.count() == 1
+        assert p["doc"] in el.locator("xpath=..").get_attribute("title")  # the meaning as a tooltip
+    for p in schema["material"]:
+        assert page.locator(f'input[data-group="material"][data-param="{p["name"]}"]').count() == 1
+    assert page.locator('input[data-group="body"]').count() == schema["body"]["n_betas"]
+    expect(page.locator("#pattern svg")).to_be_visible()
+    shot(page, "00-loaded")
+
+
+def test_draw_and_infer(page):
+    choose_skirt(page)
+    before = hook(page)
+    draw_skirt(page)
+    shot(page, "01-drawn")
+    page.click("#infer")
+    expect(page.locator("#normalised-sketch")).to_be_visible()
+    settle(page)
+    after = hook(page)
+    assert after["vertices"] > 0
+    assert after["meshVersion"] > before["meshVersion"]
+    assert page.get_attribute("#status", "data-kind") == "ok", page.text_content("#status")
+    # the normalised sketch is a decoded image, and the sliders show the inferred values
+    assert page.evaluate("() => document.getElementById('normalised-sketch').naturalWidth") > 0
+    for name, value in after["params"].items():
+        el = page.locator(f'input[data-group="garment"][data-param="{name}"]')
+        lo, hi = float(el.get_attribute("min")), float(el.get_attribute("max"))
+        assert abs(float(el.input_value()) - value) <= (hi - lo) / 500 + 1e-9, name
+    for i, b in enumerate(after["betas"]):
+        el = page.locator(f'input[data-group="body"][data-param="beta{i}"]')
+        assert abs(float(el.input_value()) - b) <= 0.01
+    expect(page.locator("#pattern svg")).to_be_visible()
+    shot(page, "02-inferred")
+
+
+def test_sliders_change_the_drape_and_body(page):
+    choose_skirt(page)
+    h0 = hook(page)
+    # a garment parameter set the way a drag ends
+    set_slider(page, "garment", "length", 0.95)
+    settle(page)
+    h1 = hook(page)
+    assert h1["checksum"] != h0["checksum"] and h1["meshVersion"] > h0["meshVersion"]
+    assert h1["params"]["length"] > h0["params"]["length"]
+    shot(page, "03-longer")
+
+    # a real drag on a material slider (log scale): the value follows the mouse
+    stretch = page.locator('input[data-group="material"][data-param="stretch"]')
+    box = stretch.bounding_box()
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    page.mouse.down()
+    for k in range(1, 11):  # a drag of ten moves; stale answers are dropped, the last one wins
+        page.mouse.move(box["x"] + box["width"] * (0.5 - 0.04 * k), box["y"] + box["height"] / 2)
+    page.mouse.up()
+    settle(page)
+    h2 = hook(page)
+    assert h2["material"]["stretch"] < h1["material"]["stretch"]
+    lo = next(m for m in page.evaluate("() => window.__garment.state.schema.material") if m["name"] == "stretch")["low"]
+    assert h2["material"]["stretch"] >= lo
+
+    # a body beta: the body and the garment both update
+    set_slider(page, "body", "beta0", 0.9)
+    settle(page)
+    h3 = hook(page)
+    assert h3["bodyVersion"] > h2["bodyVersion"]
+    assert h3["checksum"] != h2["checksum"]
+    assert h3["betas"][0] > h2["betas"][0] + 0.1
+    # many quick moves end on the last value's drape
+    for f in (0.1, 0.3, 0.5, 0.7, 0.2):
+        set_slider(page, "garment", "flare", f)
+    settle(page)
+    h4 = hook(page)
+    drape_of_last = page.evaluate("""async () => {
+        const {state} = window.__garment;
+        const r = await fetch('v1/drape', {method: 'POST', headers: {'Content-Type': 'application/json'},
+            body: JSON.stringify({type: state.type, params: state.params, material: state.material, betas: state.betas})});
+        const m = (await r.json()).mesh.vertices;
+        let s = 0; let i = 0;
+        for (const v of m) for (const x of v) { s += Math.fround(x) * ((i % 7) + 1); i++; }
+        return Math.round(s * 1e6) / 1e6; }""")
+    assert h4["checksum"] == pytest.approx(drape_of_last, abs=1e-3)
+    page.click("#texture-checks")
+    page.fill("#fabric-color", "#b63b5a")
+    settle(page)
+    shot(page, "04-body-and-checks")
+
+
+def test_upload_a_sketch_file(page, tmp_path):
+    choose_skirt(page)
+    before = hook(page)
+    page.set_input_files("#sketch-file", str(skirt_png(tmp_path / "skirt.png")))
+    expect(page.locator("#normalised-sketch")).to_be_visible()
+    settle(page)
+    after = hook(page)
+    assert page.get_attribute("#status", "data-kind") == "ok", page.text_content("#status")
+    assert after["vertices"] > 0 and after["meshVersion"] > before["meshVersion"]
+    shot(page, "05-uploaded")
+
+
+def test_exports(page, tmp_path):
+    choose_skirt(page)
+    set_slider(page, "garment", "flare", 0.8)
+    settle(page)
+    h = hook(page)
+
+    def fetch(button: str) -> Path:
+        with page.expect_download() as dl:
+            page.click(button)
+        d = dl.value
+        out = tmp_path / d.suggested_filename
+        d.save_as(out)
+        return out
+
+    obj = fetch("#export-obj")
+    assert obj.suffix == ".obj"
+    lines = obj.read_text().splitlines()
+    v = [ln for ln in lines if ln.startswith("v ")]
+    vt = [ln for ln in lines if ln.startswith("vt ")]
+    f = [ln for ln in lines if ln.startswith("f ")]
+    assert len(v) == h["vertices"] and len(vt) == len(v) and len(f) > 0
+    assert all(len(ln.split()) == 4 and "/" in ln for ln in f)
+    assert max(int(tok.split("/")[0]) for ln in f for tok in ln.split()[1:]) <= len(v)
+
+    design = json.loads(fetch("#export-json").read_text())
+    assert design["type"] == "skirt" and len(design["betas"]) == len(h["betas"])
+    assert design["params"] == pytest.approx(h["params"]) and set(design["material"]) == set(h["material"])
+
+    svg = fetch("#export-svg").read_text()
+    assert "<svg" in svg[:500]
+    dxf = fetch("#export-dxf").read_text()
+    assert "SECTION" in dxf and "EOF" in dxf
+    glb = fetch("#export-glb").read_bytes()
+    assert glb[:4] == b"glTF"
+    assert page.get_attribute("#status", "data-kind") == "ok"
+
+
+def test_api_error_is_shown(page, tmp_path):
+    choose_skirt(page)
+    bad = tmp_path / "notes.png"
+    bad.write_text("these are my notes, not a drawing\n")
+    page.set_input_files("#sketch-file", str(bad))
+    status = page.locator("#status")
+    expect(status).to_have_attribute("data-kind", "error")
+    settle(page)
+    text = status.text_content()
+    assert text.startswith("Infer:") and len(text) > len("Infer: ") + 10, text
+    # the page is still there and still works
+    expect(page.locator("#sketch-canvas")).to_be_visible()
+    assert hook(page)["vertices"] > 0
+    shot(page, "06-api-error")
+    # an out-of-range value sent by hand gets the service's sentence, not a blank page
+    msg = page.evaluate("""async () => {
+        const r = await fetch('v1/drape', {method: 'POST', headers: {'Content-Type': 'application/json'},
+                                          body: JSON.stringify({type: 'skirt', params: {length: 99}})});
+        return [r.status, (await r.json()).detail]; }""")
+    assert 400 <= msg[0] < 500 and msg[1]
+    # an empty canvas: the page says what to do
+    page.click("#clear")
+    page.click("#infer")
+    expect(status).to_have_attribute("data-kind", "error")
+    assert "sketch" in status.text_content().lower()
+
+
+def test_retarget(page):
+    choose_skirt(page)
+    page.click("#retarget")
+    settle(page)
+    assert page.get_attribute("#status", "data-kind") == "ok", page.text_content("#status")
+    expect(page.locator("#retarget-results li")).to_have_count(3)
+    for li in page.locator("#retarget-results li").all_text_contents():
+        assert "style distance" in li
+    res = page.evaluate("() => window.__garment.state.retarget.map(r => [r.mesh.vertices.length, r.style_distance, r.naive_style_distance])")
+    assert all(n > 0 and d >= 0 and nd >= 0 for n, d, nd in res)
+    assert page.locator("#retarget-view canvas").count() == 1
+    page.locator("#retarget-view").scroll_into_view_if_needed()
+    shot(page, "07-retarget")
+
+
+def test_simulate(page):
+    choose_skirt(page)
+    page.click("#simulate")
+    label = page.locator("#sim-status")
+    expect(page.locator("#sim-progress")).to_be_visible()
+    expect(label).to_have_attribute("data-status", "done", timeout=SIMULATION_TIMEOUT_MS)
+    settle(page)
+    h = hook(page)
+    assert h["view"] == "simulated" and h["vertices"] > 0
+    expect(page.locator("#sim-quality")).to_be_visible()
+    assert page.locator("#sim-quality tr").count() > 0
+    shot(page, "08-simulated")
+    sim = h["checksum"]
+    page.click("#view-predicted")
+    h2 = hook(page)
+    assert h2["view"] == "predicted" and h2["checksum"] != sim
+    page.click("#view-simulated")
+    assert hook(page)["checksum"] == sim
