@@ -128,3 +128,97 @@ def kill_group(proc: subprocess.Popen) -> None:
             proc.wait(wait)
         except subprocess.TimeoutExpired:
             pass
+
+
+# ---------------------------------------------------------------- the designers' service
+
+
+def train_small(store: str, garment_type: str, out: Path, *, epochs: int = 40, seed: int = 0):
+    """A small shape-space model of one type trained in this process on a store (seconds)."""
+    from garment_ops.learn.config import TrainConfig
+    from garment_ops.learn.data import index_store
+    from garment_ops.learn.model import ModelConfig
+    from garment_ops.learn.train import train_local
+
+    cfg = TrainConfig(store=store, garment_types=(garment_type,), epochs=epochs, batch_size=16, patience=0,
+                      style_epochs=40, seed=seed, baseline=False, model=ModelConfig(s2l_width=128, n_pca=24))
+    idx = index_store(store, garment_type, val_fraction=cfg.val_fraction, seed=cfg.seed)
+    res, _ = train_local(idx, cfg)
+    return res.model.save(out)
+
+
+def register_models(uri: str, dirs: dict) -> dict:
+    """Log and register saved models ({type: dir}) in the MLflow store at ``uri`` the way
+    ``garment train`` does; returns {type: version}."""
+    import mlflow
+
+    from garment_ops.learn.model import GarmentModel
+    from workflows import tracking as T
+
+    T.setup(uri, "serve-tests")
+    out = {}
+    for t, d in dirs.items():
+        with mlflow.start_run(run_name=f"serve-test-{t}"):
+            out[t] = T.log_model(Path(d), GarmentModel.load(d), register=True)["version"]
+    return out
+
+
+@pytest.fixture(scope="session")
+def serve_registry(learn_store, tmp_path_factory):
+    """An MLflow store with small skirt and kimono models registered, both @production.
+    Yields {"uri", "dirs": {type: model dir}, "versions": {type: version}, "root"}."""
+    pytest.importorskip("torch")
+    pytest.importorskip("mlflow")
+    from workflows.retrain import set_production
+
+    os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+    root = tmp_path_factory.mktemp("serve")
+    dirs = {t: train_small(learn_store, t, root / "models" / t) for t in ("skirt", "kimono")}
+    uri = f"sqlite:///{root / 'mlflow.db'}"
+    versions = register_models(uri, dirs)
+    for t, v in versions.items():
+        set_production(uri, t, v, "serve tests")
+    return {"uri": uri, "dirs": dirs, "versions": versions, "root": root, "store": learn_store}
+
+
+def start_service(uri: str, *, extra: tuple = (), timeout: float = 240.0):
+    """``garment serve`` in its own process group on a free loopback port (its own Ray in
+    its own temp dir). Returns (proc, base URL ending in /, temp dir)."""
+    tmp = tempfile.mkdtemp(prefix="gsrv", dir="/tmp")
+    port = free_port()
+    env = {**os.environ, "TMPDIR": tmp, "RAY_TMPDIR": tmp, "RAY_USAGE_STATS_ENABLED": "0",
+           "MLFLOW_DISABLE_TELEMETRY": "true", "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
+    env.pop("RAY_ADDRESS", None)
+    log = open(Path(tmp) / "serve.log", "w")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "garment_ops.cli", "serve", "--mlflow-uri", uri, "--port", str(port),
+         "--num-cpus", "2", *extra],
+        env=env, cwd=tmp, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    url = f"http://127.0.0.1:{port}/"
+    t0 = time.monotonic()
+    while True:
+        try:
+            with urllib.request.urlopen(url + "readyz", timeout=5) as r:
+                if r.status == 200:
+                    break
+        except OSError:
+            pass
+        if proc.poll() is not None or time.monotonic() - t0 > timeout:
+            kill_group(proc)
+            text = (Path(tmp) / "serve.log").read_text()[-4000:]
+            shutil.rmtree(tmp, ignore_errors=True)
+            pytest.fail(f"garment serve did not come up:\n{text}")
+        time.sleep(1.0)
+    return proc, url, tmp
+
+
+@pytest.fixture(scope="session")
+def service(serve_registry):
+    """The real service (Ray Serve, FastAPI, the registry's @production models) on a free
+    loopback port for the whole session. Yields {"url", "uri", "proc", "log", ...registry}."""
+    pytest.importorskip("ray")
+    pytest.importorskip("fastapi")
+    proc, url, tmp = start_service(serve_registry["uri"], extra=("--reload-interval", "3"))
+    yield {**serve_registry, "url": url, "proc": proc, "log": Path(tmp) / "serve.log"}
+    kill_group(proc)
+    shutil.rmtree(tmp, ignore_errors=True)

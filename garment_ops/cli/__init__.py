@@ -22,10 +22,11 @@ from . import demo as _demo
 from . import drape as _drape
 from . import learn as _learn
 from . import patterns as _patterns
+from . import serve as _serve
 from . import sketch as _sketch
 
 # The explicit registry of subcommand modules (no lookups by string).
-COMMAND_MODULES = (_demo, _patterns, _body, _drape, _sketch, _dataset, _learn)
+COMMAND_MODULES = (_demo, _patterns, _body, _drape, _sketch, _dataset, _learn, _serve)
 
 
 class Parser(argparse.ArgumentParser):

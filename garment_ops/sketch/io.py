@@ -9,7 +9,7 @@ import numpy as np
 from garment_ops.errors import GarmentError
 from garment_ops.limits import MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS
 
-__all__ = ["SketchImageError", "to_uint8", "save_png", "load_png", "open_image"]
+__all__ = ["SketchImageError", "to_uint8", "save_png", "load_png", "open_image", "open_image_bytes"]
 
 
 class SketchImageError(GarmentError):
@@ -45,10 +45,6 @@ def open_image(path: str | Path):
     count its header claims (:data:`~garment_ops.limits.MAX_IMAGE_PIXELS`) are
     checked before any pixel is decoded, so a decompression bomb costs nothing.
     """
-    import warnings
-
-    from PIL import Image, UnidentifiedImageError
-
     path = Path(path)
     if not path.exists():
         raise SketchImageError(f"no such file: {path}")
@@ -57,21 +53,46 @@ def open_image(path: str | Path):
     size = path.stat().st_size
     if size > MAX_IMAGE_BYTES:
         raise SketchImageError(f"{path} is {size / 2**20:.0f} MiB, more than the {MAX_IMAGE_BYTES // 2**20} MiB accepted")
-    too_large = f"{path} is larger than the {MAX_IMAGE_PIXELS / 1e6:.0f} megapixels accepted"
+    return _open_checked(path, str(path), MAX_IMAGE_PIXELS)
+
+
+def open_image_bytes(data: bytes, name: str = "the upload", *, max_bytes: int = MAX_IMAGE_BYTES,
+                     max_pixels: int = MAX_IMAGE_PIXELS):
+    """Open an image held in memory (an upload) with PIL, or raise :class:`SketchImageError`.
+
+    The byte count and the pixel count the header claims are checked before any
+    pixel is decoded (a decompression bomb is refused from its header)."""
+    import io
+
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise SketchImageError(f"{name} must be bytes, got {type(data).__name__}")
+    if len(data) == 0:
+        raise SketchImageError(f"{name} is empty")
+    if len(data) > max_bytes:
+        raise SketchImageError(f"{name} is {len(data) / 2**20:.1f} MiB, more than the {max_bytes / 2**20:g} MiB accepted")
+    return _open_checked(io.BytesIO(bytes(data)), name, max_pixels)
+
+
+def _open_checked(src, name: str, max_pixels: int):
+    import warnings
+
+    from PIL import Image, UnidentifiedImageError
+
+    too_large = f"{name} is larger than the {max_pixels / 1e6:g} megapixels accepted"
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", Image.DecompressionBombWarning)
-            im = Image.open(path)  # reads the header only
+            im = Image.open(src)  # reads the header only
             w, h = im.size
             claimed = w * h
-            if claimed <= MAX_IMAGE_PIXELS:
+            if claimed <= max_pixels:
                 im.load()
     except (Image.DecompressionBombError, Image.DecompressionBombWarning):
         raise SketchImageError(too_large) from None
     except (UnidentifiedImageError, OSError, SyntaxError, ValueError, EOFError) as exc:
-        raise SketchImageError(f"{path} is not a readable image (PNG or JPEG expected): {exc.__class__.__name__}") from None
-    if claimed > MAX_IMAGE_PIXELS:
-        raise SketchImageError(f"{path} is {w}x{h} px, more than the {MAX_IMAGE_PIXELS / 1e6:.0f} megapixels accepted")
+        raise SketchImageError(f"{name} is not a readable image (PNG or JPEG expected): {exc.__class__.__name__}") from None
+    if claimed > max_pixels:
+        raise SketchImageError(f"{name} is {w}x{h} px, more than the {max_pixels / 1e6:g} megapixels accepted")
     return im
 
 

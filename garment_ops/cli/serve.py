@@ -1,0 +1,22 @@
+"""``garment serve``: the designers' service (API and web UI) on Ray Serve."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers) -> None:
+    from workflows.serve import add_serve_args  # light: Ray, FastAPI and torch load when it runs
+
+    s = subparsers.add_parser(
+        "serve", help="serve the designers' API and web UI (Ray Serve, 127.0.0.1 by default)",
+        description="Deploy the designers' service on a local Ray (or --address) with the models of an MLflow "
+        "registry alias (default production) or a model folder; prints the URL and runs until Ctrl-C.")
+    add_serve_args(s)
+    s.set_defaults(handler=run_serve)
+
+
+def run_serve(args: argparse.Namespace) -> int:
+    from workflows.serve import serve_from_args
+
+    return serve_from_args(args)
