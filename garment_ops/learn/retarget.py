@@ -65,7 +65,9 @@ class RetargetResult:
     naive_verts: np.ndarray
     """(V, 3) float32 metres: the predicted drape of the naive design (G, material, B')."""
     style_distance: float
-    """|| 𝒢(G', B') - 𝒢(G, B) || in the Siamese style embedding (the units of HOG distances)."""
+    """|| 𝒢(G', B') - 𝒢(G, B) || in the Siamese style embedding, whose distances are trained to be
+    HOG distances of the sketches divided by the median distance of two training sketches
+    (``model.meta["style_hog_scale"]``): 1 is about as far apart as two typical training garments."""
     naive_style_distance: float
     """|| 𝒢(G, B') - 𝒢(G, B) ||: the naive design's distance; never below ``style_distance``."""
     iterations: int
