@@ -41,6 +41,8 @@ ARTIFACTS = Path(os.environ.get("GARMENT_TEST_ARTIFACTS", REPO / "test-artifacts
 TIMEOUT_MS = 60_000
 SIMULATION_TIMEOUT_MS = 400_000
 
+expect.set_options(timeout=TIMEOUT_MS)  # the service shares two cores with the rest of the suite
+
 SETTLED = "() => window.__garment && window.__garment.ready && window.__garment.inflight === 0"
 
 
@@ -101,6 +103,25 @@ def draw_skirt(page: Page) -> None:
     stroke([(0.64, 0.18), (0.64, 0.24), (0.70, 0.5), (0.8, 0.8)])   # right side
     stroke([(0.2, 0.8), (0.35, 0.84), (0.5, 0.85), (0.65, 0.84), (0.8, 0.8)])  # hem
     stroke([(0.45, 0.3), (0.42, 0.6), (0.4, 0.82)])          # a fold
+
+
+DARK_PIXELS = """() => { const c = document.getElementById('sketch-canvas');
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let dark = 0, other = 0;
+    for (let i = 0; i < d.length; i += 4) { const v = d[i] + d[i + 1] + d[i + 2];
+        if (v < 150) dark++; else if (v < 750) other++; }
+    return [dark, other]; }"""
+
+
+def pointer_stroke(page: Page, kind: str, points) -> None:
+    """A stroke of synthetic pointer events of pointerType `kind` ("pen", "touch"), with pressure."""
+    page.evaluate("""([kind, pts]) => {
+        const c = document.getElementById('sketch-canvas'); const r = c.getBoundingClientRect();
+        const ev = (type, [x, y]) => c.dispatchEvent(new PointerEvent(type, {bubbles: true, cancelable: true,
+            pointerId: 7, pointerType: kind, isPrimary: true, pressure: type === 'pointerup' ? 0 : 0.8,
+            clientX: r.left + x * r.width, clientY: r.top + y * r.height, button: type === 'pointermove' ? -1 : 0}));
+        ev('pointerdown', pts[0]); for (const p of pts.slice(1)) ev('pointermove', p); ev('pointerup', pts[pts.length - 1]);
+    }""", [kind, points])
 
 
 def skirt_png(path: Path) -> Path:
@@ -186,7 +207,20 @@ def test_page_loads_with_a_default_drape(page, ui_url):
 def test_draw_and_infer(page):
     choose_skirt(page)
     before = hook(page)
+    # pen and touch draw too; undo takes a stroke back, clear leaves a white canvas
+    assert page.evaluate(DARK_PIXELS)[0] == 0
+    pointer_stroke(page, "pen", [(0.1, 0.1), (0.3, 0.2), (0.5, 0.1)])
+    pen = page.evaluate(DARK_PIXELS)[0]
+    pointer_stroke(page, "touch", [(0.1, 0.9), (0.5, 0.95)])
+    assert page.evaluate(DARK_PIXELS)[0] > pen > 0
+    page.click("#undo")
+    assert page.evaluate(DARK_PIXELS)[0] == pen
+    page.click("#clear")
+    assert page.evaluate(DARK_PIXELS) == [0, 0]
     draw_skirt(page)
+    dark, _ = page.evaluate(DARK_PIXELS)
+    width = page.evaluate("() => document.getElementById('sketch-canvas').width")
+    assert dark > 3 * width  # black strokes about 3 px wide (in CSS pixels) over the outline's length
     shot(page, "01-drawn")
     page.click("#infer")
     expect(page.locator("#normalised-sketch")).to_be_visible()

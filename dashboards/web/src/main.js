@@ -319,7 +319,8 @@ async function retarget(targets) {
         const head = document.createElement("strong");
         head.textContent = `Body ${i + 1}`;
         const span = document.createElement("span");
-        span.textContent = ` (${big || "mean body"}): style distance ${d.toFixed(3)} ${better} copying the parameters (${n.toFixed(3)})`;
+        const f = (x) => (Number.isFinite(x) ? (Math.abs(x) < 1e-3 && x !== 0 ? x.toExponential(1) : x.toFixed(3)) : "–");
+        span.textContent = ` (${big || "mean body"}): style distance ${f(d)} ${better} copying the parameters (${f(n)})`;
         li.append(head, span);
         return li;
       }),
@@ -337,28 +338,53 @@ async function retarget(targets) {
 
 let simToken = 0;
 
+/** The simulation's report: status and quality figures first, the solver settings folded away. */
 function showQuality(q) {
-  const table = $("sim-quality");
-  table.replaceChildren();
-  const rows = [];
-  const walk = (obj, prefix) => {
+  const host = $("sim-quality");
+  host.replaceChildren();
+  const main = [];
+  const rest = [];
+  const value = (v) =>
+    typeof v === "number" ? String(Number(v.toPrecision(4))) : Array.isArray(v) ? `${v.length} entries` : String(v);
+  const walk = (obj, prefix, into) => {
     for (const [k, v] of Object.entries(obj || {})) {
-      const key = prefix ? `${prefix}.${k}` : k;
-      if (v && typeof v === "object" && !Array.isArray(v)) walk(v, key);
-      else rows.push([key, v]);
+      if (v === null || v === "" || (Array.isArray(v) && v.length === 0)) continue;
+      const key = prefix ? `${prefix} ${k}` : k;
+      if (v && typeof v === "object" && !Array.isArray(v)) walk(v, key, into);
+      else into.push([key, v]);
     }
   };
-  walk(q, "");
-  for (const [k, v] of rows) {
-    const tr = document.createElement("tr");
-    const th = document.createElement("th");
-    th.textContent = k.replaceAll("_", " ");
-    const td = document.createElement("td");
-    td.textContent = typeof v === "number" ? String(Number(v.toPrecision(4))) : Array.isArray(v) ? v.join(", ") : String(v);
-    tr.append(th, td);
-    table.appendChild(tr);
+  // top-level scalars that say how it went; the quality object; everything else folded
+  for (const [k, v] of Object.entries(q || {})) {
+    if (v === null || v === "") continue;
+    if (k === "quality" && v && typeof v === "object") walk(v, "", main);
+    else if (v && typeof v === "object" && !Array.isArray(v)) walk(v, k, rest);
+    else if (["status", "reason", "reason_text", "message", "frames", "sim_time_s", "seconds", "attempts"].includes(k)) main.push([k, v]);
+    else rest.push([k, v]);
   }
-  table.hidden = rows.length === 0;
+  const table = (rows) => {
+    const t = document.createElement("table");
+    t.className = "quality";
+    for (const [k, v] of rows) {
+      const tr = document.createElement("tr");
+      const th = document.createElement("th");
+      th.textContent = k.replaceAll("_", " ");
+      const td = document.createElement("td");
+      td.textContent = value(v);
+      tr.append(th, td);
+      t.appendChild(tr);
+    }
+    return t;
+  };
+  host.appendChild(table(main));
+  if (rest.length) {
+    const det = document.createElement("details");
+    const sum = document.createElement("summary");
+    sum.textContent = `settings and more (${rest.length})`;
+    det.append(sum, table(rest));
+    host.appendChild(det);
+  }
+  host.hidden = main.length + rest.length === 0;
 }
 
 async function simulate() {

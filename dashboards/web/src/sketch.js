@@ -37,7 +37,11 @@ export class SketchPad {
   down(e) {
     if (e.button !== undefined && e.button > 0) return;
     e.preventDefault();
-    this.canvas.setPointerCapture?.(e.pointerId);
+    try {
+      this.canvas.setPointerCapture(e.pointerId); // keep the stroke when the pointer leaves the canvas
+    } catch {
+      /* no active pointer (synthetic events): draw without capture */
+    }
     if (this.upload) {
       // Drawing over an upload: the upload becomes the background of the drawing.
       this.upload = { ...this.upload, baked: true };
@@ -57,7 +61,11 @@ export class SketchPad {
 
   up(e) {
     if (!this.current) return;
-    this.canvas.releasePointerCapture?.(e.pointerId);
+    try {
+      this.canvas.releasePointerCapture(e.pointerId);
+    } catch {
+      /* not captured */
+    }
     const single = this.current.points.length === 1;
     if (single) this.current.points.push([...this.current.points[0]]);
     this.current = null;
