@@ -533,25 +533,51 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
                   description="Sketch -> garment, parameters -> drape, interpolation, retargeting, sewing patterns "
                   "and the simulation hand-off for the shared shape space (Wang et al. 2018).")
 
+    from typing import Literal
+
+    from garment_ops.learn.design import describe_types
+
+    desc = describe_types()
+    GType = Literal[tuple(desc["types"])]  # noqa: N806 - a type
+    bound = desc["body"]["bound"]
+
+    def props(specs):  # the ranges in the schema: clients (and the fuzzer) see the box
+        return {"properties": {s["name"]: {"type": "number", "minimum": s["low"], "maximum": s["high"],
+                                           "description": f'{s["doc"]} ({s["unit"]})'} for s in specs}}
+
+    every = {s["name"]: s for t in desc["types"].values() for s in t["params"]}
     strict = ConfigDict(extra="forbid", allow_inf_nan=False)
-    Betas = Field(None, min_length=10, max_length=10, description="10 body-shape coefficients, |b| <= bound")
+
+    def Params():  # noqa: N802
+        return Field(default_factory=dict, max_length=64, json_schema_extra=props(every.values()),
+                     description="garment parameters, name -> value (GET /v1/types lists each type's); missing: defaults")
+
+    def Material():  # noqa: N802
+        return Field(default_factory=dict, max_length=8, json_schema_extra=props(desc["material"]),
+                     description="stretch N/m, bend N*m, shear N/m; missing: defaults")
+
+    def Betas():  # noqa: N802
+        return Field(None, min_length=10, max_length=10, json_schema_extra={"items": {"minimum": -bound, "maximum": bound}},
+                     description=f"10 body-shape coefficients, each within +-{bound:g} (None: the mean body)")
 
     class DesignIn(BaseModel):
-        model_config = strict
-        type: str = Field(..., max_length=32, description="garment type (GET /v1/types)")
-        params: dict[str, float] = Field(default_factory=dict, max_length=64, description="name -> value; missing: defaults")
-        material: dict[str, float] = Field(default_factory=dict, max_length=8)
-        betas: list[float] | None = Betas
+        model_config = ConfigDict(extra="forbid", allow_inf_nan=False, json_schema_extra={"examples": [
+            {"type": "skirt", "params": {"length": 0.4, "flare": 1.8}, "material": {"bend": 2e-6},
+             "betas": [0.5, -0.3, 0, 0, 0, 0, 0, 0, 0, 0]}]})
+        type: GType = Field(..., description="garment type (GET /v1/types)")
+        params: dict[str, float] = Params()
+        material: dict[str, float] = Material()
+        betas: list[float] | None = Betas()
 
     class Part(BaseModel):
         model_config = strict
-        params: dict[str, float] = Field(default_factory=dict, max_length=64)
-        material: dict[str, float] = Field(default_factory=dict, max_length=8)
-        betas: list[float] | None = Betas
+        params: dict[str, float] = Params()
+        material: dict[str, float] = Material()
+        betas: list[float] | None = Betas()
 
     class InterpolateIn(BaseModel):
         model_config = strict
-        type: str = Field(..., max_length=32)
+        type: GType
         a: Part
         b: Part
         steps: int = Field(5, ge=2, le=32)
@@ -562,7 +588,7 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
 
     class BodyIn(BaseModel):
         model_config = strict
-        betas: list[float] | None = Betas
+        betas: list[float] | None = Betas()
 
     def err(status: int, detail: str) -> JSONResponse:
         return JSONResponse({"detail": detail}, status_code=status)
@@ -581,7 +607,7 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
 
     @app.exception_handler(Busy)
     async def _busy(request: Request, exc: Busy):
-        return err(503, str(exc))
+        return err(429, str(exc))
 
     @app.exception_handler(GarmentError)
     async def _bad(request: Request, exc: GarmentError):
@@ -648,19 +674,22 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
     async def read_capped(request: Request) -> bytes:
         limit = cfg.max_upload_bytes + 64 * 1024  # the multipart envelope on top of the image
         claimed = request.headers.get("content-length")
-        if claimed is not None:
-            try:
-                if int(claimed) > limit:
-                    raise HTTPException(413, f"the upload is {int(claimed) / 2**20:.1f} MiB, more than the "
-                                             f"{cfg.max_upload_bytes / 2**20:g} MiB accepted")
-            except ValueError:
-                raise HTTPException(400, "a malformed Content-Length header") from None
+        try:
+            claimed = None if claimed is None else int(claimed)
+        except ValueError:
+            raise HTTPException(400, "a malformed Content-Length header") from None
+        too_big = f"the upload is {{}} MiB, more than the {cfg.max_upload_bytes / 2**20:g} MiB accepted"
+        if claimed is not None and claimed > 8 * limit:
+            raise HTTPException(413, too_big.format(f"{claimed / 2**20:.1f}"))
         chunks, n = [], 0
         async for c in request.stream():
             n += len(c)
-            if n > limit:
-                raise HTTPException(413, f"the upload is more than the {cfg.max_upload_bytes / 2**20:g} MiB accepted")
-            chunks.append(c)
+            if n <= limit:
+                chunks.append(c)
+            elif n > 8 * limit:  # stop reading: the client may see the connection close
+                raise HTTPException(413, too_big.format(f"more than {8 * limit / 2**20:.0f}"))
+        if n > limit:  # read to the end (a moderate excess), so the client gets the answer cleanly
+            raise HTTPException(413, too_big.format(f"{n / 2**20:.1f}"))
         return b"".join(chunks)
 
     async def image_bytes(request: Request) -> bytes:
@@ -704,7 +733,7 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
         raise HTTPException(415, "send the sketch as multipart/form-data (field image) or as JSON {image_base64}")
 
     @app.post("/v1/sketch", tags=["design"], openapi_extra=sketch_body, responses=glb_doc)
-    async def sketch(request: Request, type: str = Query(..., max_length=32, description="garment type"),
+    async def sketch(request: Request, type: GType = Query(..., description="garment type"),
                      format: str = Format):
         service.models.get(type)
         data = await image_bytes(request)
@@ -867,7 +896,14 @@ def serve_from_args(args: argparse.Namespace, *, ready=None) -> int:
     # check the models before starting anything: a clear line, not a replica crash loop
     probe = ServeConfig.from_dict({k: v for k, v in app_args.items() if k != "num_replicas" and v is not None
                                    and not (k == "types" and isinstance(v, str))})
-    if probe.mlflow_uri:
+    if probe.model_dir:
+        root = Path(probe.model_dir)
+        if not (root / "model.json").exists() and not list(root.glob("*/model.json")):
+            raise GarmentError(f"no model in {root} (expected model.json, or <type>/model.json folders)")
+    elif probe.mlflow_uri:
+        if probe.mlflow_uri.startswith("sqlite:///") and not Path(probe.mlflow_uri[len("sqlite:///"):]).is_file():
+            raise GarmentError(f"no MLflow store at {probe.mlflow_uri[len('sqlite:///'):]} (train a model with "
+                               "garment train first, or give --mlflow-uri of the store it logged to)")
         T.setup_uri(probe.mlflow_uri)
         have = T.registered_types(probe.mlflow_uri, probe.alias)
         if not have:
