@@ -124,6 +124,18 @@ def pointer_stroke(page: Page, kind: str, points) -> None:
     }""", [kind, points])
 
 
+RECORD_UPLOADS = """(() => { window.__sent = []; const f = window.fetch;
+    window.fetch = (url, init) => { if (init && init.body instanceof FormData) window.__sent.push(init.body.get('image'));
+                                    return f(url, init); }; })()"""
+
+
+def sent_image(page: Page) -> tuple[str, str]:
+    """(MIME type, first 4 bytes in hex) of the last image the page sent (RECORD_UPLOADS)."""
+    return tuple(page.evaluate("""async () => { const b = window.__sent[window.__sent.length - 1];
+        const h = [...new Uint8Array(await b.slice(0, 4).arrayBuffer())].map(x => x.toString(16).padStart(2, '0')).join('');
+        return [b.type, h]; }"""))
+
+
 def skirt_png(path: Path) -> Path:
     """A sketch file as a designer would scan one: black outline on white, 600x800 px."""
     from PIL import Image, ImageDraw
@@ -168,6 +180,7 @@ def page(browser, ui_url):
     pg.set_default_timeout(TIMEOUT_MS)
     page_errors: list[str] = []
     pg.on("pageerror", lambda e: page_errors.append(str(e)))
+    pg.add_init_script(RECORD_UPLOADS)
     pg.goto(ui_url)
     settle(pg)
     assert hook(pg)["vertices"] > 0, pg.text_content("#status")
@@ -222,7 +235,12 @@ def test_draw_and_infer(page):
     width = page.evaluate("() => document.getElementById('sketch-canvas').width")
     assert dark > 3 * width  # black strokes about 3 px wide (in CSS pixels) over the outline's length
     shot(page, "01-drawn")
-    page.click("#infer")
+    with page.expect_request(lambda r: "/v1/sketch" in r.url) as sent:
+        page.click("#infer")
+    req = sent.value
+    assert req.method == "POST" and req.url.endswith("v1/sketch?type=skirt")
+    assert req.headers["content-type"].startswith("multipart/form-data")
+    assert sent_image(page) == ("image/png", "89504e47")  # the canvas as PNG in the field "image"
     expect(page.locator("#normalised-sketch")).to_be_visible()
     settle(page)
     after = hook(page)
@@ -303,7 +321,22 @@ def test_upload_a_sketch_file(page, tmp_path):
     after = hook(page)
     assert page.get_attribute("#status", "data-kind") == "ok", page.text_content("#status")
     assert after["vertices"] > 0 and after["meshVersion"] > before["meshVersion"]
+    assert page.evaluate(DARK_PIXELS)[0] > 0  # the upload is shown on the canvas
+    assert sent_image(page) == ("image/png", "89504e47")
     shot(page, "05-uploaded")
+
+    # a JPEG scan is sent as it is
+    from PIL import Image
+
+    jpg = tmp_path / "skirt.jpg"
+    Image.open(tmp_path / "skirt.png").save(jpg, "JPEG", quality=85)
+    src = page.get_attribute("#normalised-sketch", "src")
+    page.set_input_files("#sketch-file", str(jpg))
+    page.wait_for_function("() => window.__sent && window.__sent.length === 2")
+    assert sent_image(page)[1] == "ffd8ffe0"  # the file as it is, not re-encoded
+    settle(page)
+    assert page.get_attribute("#status", "data-kind") == "ok", page.text_content("#status")
+    assert page.get_attribute("#normalised-sketch", "src") != src or hook(page)["meshVersion"] > after["meshVersion"]
 
 
 def test_exports(page, tmp_path):

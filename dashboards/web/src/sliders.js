@@ -102,7 +102,6 @@ export class Sliders {
       output.textContent = fmt(v);
       this.onInput(group, spec.name, v, false);
     });
-    input.addEventListener("change", () => this.onInput(group, spec.name, this.valueOf(entry), true));
     return row;
   }
 
