@@ -583,8 +583,9 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
         steps: int = Field(5, ge=2, le=32)
 
     class RetargetIn(DesignIn):
-        targets: list[list[float]] = Field(..., min_length=1, max_length=8,
-                                           description="target bodies, each 10 coefficients")
+        targets: list[list[float]] = Field(..., min_length=1, max_length=8, description="target bodies, each 10 coefficients",
+                                           json_schema_extra={"items": {"minItems": 10, "maxItems": 10, "items": {
+                                               "type": "number", "minimum": -bound, "maximum": bound}}})
 
     class BodyIn(BaseModel):
         model_config = strict
