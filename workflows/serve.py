@@ -372,7 +372,8 @@ class DesignService:
         from garment_ops.sketch.io import to_uint8
 
         m = self.models.get(t)
-        sk = normalize_user_sketch(image, SketchConfig(size=m.model.sketch_px))
+        # strokes are found at twice the sketch's size at most: the output is redrawn at 1x
+        sk = normalize_user_sketch(image, SketchConfig(size=m.model.sketch_px), max_side=2 * m.model.sketch_px)
         params, material, betas, verts = m.model.from_sketch(sk)
         d = check_design(t, _clip_to_ranges(t, params), _clip_to_ranges("material", material),
                          np.clip(betas, -_beta_bound(), _beta_bound()))
@@ -591,6 +592,21 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
         model_config = strict
         betas: list[float] | None = Betas()
 
+    try:
+        import orjson
+
+        def dumps(x) -> bytes:
+            return orjson.dumps(x, option=orjson.OPT_SERIALIZE_NUMPY)
+    except ImportError:  # pragma: no cover - orjson is in the serve extra
+        def dumps(x) -> bytes:
+            return json.dumps(x, separators=(",", ":")).encode()
+
+    class FastJSON(JSONResponse):
+        """JSON without FastAPI's per-item encoder walk (~40 ms for a mesh)."""
+
+        def render(self, content) -> bytes:
+            return dumps(content)
+
     def err(status: int, detail: str) -> JSONResponse:
         return JSONResponse({"detail": detail}, status_code=status)
 
@@ -634,7 +650,7 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
                           name=payload.get("type", "garment"), extras=extras)
             return Response(data, media_type=MEDIA_GLB,
                             headers={"Content-Disposition": f'attachment; filename="{payload.get("type", "garment")}.glb"'})
-        return payload
+        return FastJSON(payload)
 
     Format = Query("json", pattern="^(json|glb)$", description="json, or glb for binary glTF of the mesh")
     glb_doc = {"200": {"content": {"application/json": {}, MEDIA_GLB: {}}, "description": "the design and its mesh"}}
@@ -654,11 +670,11 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
 
     @app.get("/v1/types", tags=["design"])
     def types():
-        return service.types()
+        return FastJSON(service.types())
 
     @app.post("/v1/body", tags=["design"])
     def body(req: BodyIn = Body(default_factory=BodyIn)):
-        return service.body(req.betas)
+        return FastJSON(service.body(req.betas))
 
     @app.post("/v1/drape", tags=["design"], responses=glb_doc)
     def drape(req: DesignIn, format: str = Format):
@@ -747,11 +763,11 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
 
     @app.post("/v1/interpolate", tags=["design"])
     def interpolate(req: InterpolateIn):
-        return service.interpolate(req.type, req.a.model_dump(), req.b.model_dump(), req.steps)
+        return FastJSON(service.interpolate(req.type, req.a.model_dump(), req.b.model_dump(), req.steps))
 
     @app.post("/v1/retarget", tags=["design"])
     def retarget(req: RetargetIn):
-        return service.retarget(req.type, req.params, req.material, req.betas, req.targets)
+        return FastJSON(service.retarget(req.type, req.params, req.material, req.betas, req.targets))
 
     @app.post("/v1/pattern", tags=["design"],
               responses={"200": {"content": {"application/json": {}, "image/svg+xml": {}, "application/dxf": {}}}})
@@ -762,11 +778,11 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
         if format == "dxf":
             return Response(out["dxf"], media_type="application/dxf",
                             headers={"Content-Disposition": f'attachment; filename="{req.type}_pattern.dxf"'})
-        return out
+        return FastJSON(out)
 
     @app.post("/v1/simulate", tags=["simulation"], status_code=202)
     def simulate(req: DesignIn):
-        return service.simulate(req.type, req.params, req.material, req.betas)
+        return FastJSON(service.simulate(req.type, req.params, req.material, req.betas), status_code=202)
 
     @app.get("/v1/simulate/{job_id}", tags=["simulation"], responses=glb_doc)
     def simulation(job_id: str, format: str = Format):
@@ -779,7 +795,7 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
             if st["status"] != "done":
                 return err(409, f"simulation {job_id} is {st['status']}, there is no mesh yet")
             return mesh_response({**st["design"], "mesh": st["mesh"]}, None, "glb")
-        return st
+        return FastJSON(st)
 
     # ------------------------------------------------------------ the UI
     ui = Path(ui_dir or cfg.ui_dir or DEFAULT_UI_DIR)
@@ -849,7 +865,9 @@ def build_app(args: dict):
         if k in a:
             a[k] = int(a[k])
     ServeConfig.from_dict(a)  # fail here, with the reason, rather than in a replica
-    opts = {"name": "GarmentService", "max_ongoing_requests": ongoing, "ray_actor_options": {"num_cpus": cpus},
+    one = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}  # no BLAS thread pools per replica
+    opts = {"name": "GarmentService", "max_ongoing_requests": ongoing,
+            "ray_actor_options": {"num_cpus": cpus, "runtime_env": {"env_vars": one}},
             "health_check_period_s": 10}
     if replicas == "auto":
         opts["autoscaling_config"] = {"min_replicas": 1, "max_replicas": 4, "target_ongoing_requests": 4}

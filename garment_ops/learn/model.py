@@ -486,7 +486,9 @@ class GarmentModel:
 
     def _run(self, fn, *arrays):
         torch = _torch()
-        self.net.eval()
+        # eval() walks every module (~10 ms a query if done each time): only when needed
+        if self.net.training or any(c.training for c in self.net.children()):
+            self.net.eval()
         with torch.no_grad():
             out = fn(*[torch.as_tensor(np.asarray(a, np.float32)) for a in arrays])
         return [o.numpy() for o in out] if isinstance(out, tuple) else out.numpy()

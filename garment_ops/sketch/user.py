@@ -33,7 +33,7 @@ MAX_INPUT_SIDE = 2048
 """Larger inputs are box-reduced to at most this side before anything else."""
 
 
-def _to_rgb_alpha(image) -> tuple[np.ndarray, np.ndarray | None]:
+def _to_rgb_alpha(image, max_side: int = MAX_INPUT_SIDE) -> tuple[np.ndarray, np.ndarray | None]:
     """(h, w, 3) float in [0, 1] and an optional (h, w) alpha in [0, 1]."""
     from PIL import Image
 
@@ -42,7 +42,7 @@ def _to_rgb_alpha(image) -> tuple[np.ndarray, np.ndarray | None]:
     if isinstance(image, Image.Image):
         has_alpha = image.mode in ("RGBA", "LA", "PA") or (image.mode == "P" and "transparency" in image.info)
         im = image.convert("RGBA" if has_alpha else "RGB")
-        factor = int(np.ceil(max(im.size) / MAX_INPUT_SIDE))
+        factor = int(np.ceil(max(im.size) / max_side))
         if factor > 1:  # a box filter keeps thin strokes as fainter lines
             im = im.reduce(factor)
         a = np.asarray(im, dtype=np.float32) / 255.0
@@ -55,7 +55,7 @@ def _to_rgb_alpha(image) -> tuple[np.ndarray, np.ndarray | None]:
             a = np.repeat(a[..., None], 3, axis=2)
         if a.ndim != 3 or a.shape[2] not in (3, 4):
             raise SketchImageError(f"an image array must be (h, w), (h, w, 3) or (h, w, 4), got {a.shape}")
-        factor = int(np.ceil(max(a.shape[:2]) / MAX_INPUT_SIDE))
+        factor = int(np.ceil(max(a.shape[:2]) / max_side))
         if factor > 1:
             h2, w2 = a.shape[0] // factor * factor, a.shape[1] // factor * factor
             a = a[:h2, :w2].reshape(h2 // factor, factor, w2 // factor, factor, -1).mean(axis=(1, 3))
@@ -69,7 +69,7 @@ def _to_rgb_alpha(image) -> tuple[np.ndarray, np.ndarray | None]:
     return a[..., :3], None
 
 
-def ink_map(image) -> np.ndarray:
+def ink_map(image, max_side: int = MAX_INPUT_SIDE) -> np.ndarray:
     """Stroke strength (h, w) float32 in [0, 1]: 0 background, 1 strongest ink.
 
     The background is a smooth (quadratic) colour field fitted robustly to the
@@ -79,7 +79,7 @@ def ink_map(image) -> np.ndarray:
     background whatever its stored colour; where alpha carries the drawing
     (opaque strokes on a transparent canvas), alpha is the strength.
     """
-    rgb, alpha = _to_rgb_alpha(image)
+    rgb, alpha = _to_rgb_alpha(image, max_side)
     if alpha is not None:
         transparent = alpha < 0.5
         if transparent.mean() > 0.5:
@@ -93,11 +93,18 @@ def ink_map(image) -> np.ndarray:
         [rgb[:m].reshape(-1, 3), rgb[-m:].reshape(-1, 3), rgb[:, :m].reshape(-1, 3), rgb[:, -m:].reshape(-1, 3)]
     )
     bg = np.median(border, axis=0)
-    strength = np.max(np.abs(rgb - bg), axis=2)
+    strength = _channel_max_abs(rgb - bg)
     field = _background_field(rgb, strength)
     if field is not None:
-        strength = np.max(np.abs(rgb - field), axis=2)
+        strength = _channel_max_abs(rgb - field)
     return strength.astype(np.float32)
+
+
+def _channel_max_abs(d: np.ndarray) -> np.ndarray:
+    """max over the last axis of |d| for (h, w, 3): the same as ``np.abs(d).max(axis=2)``,
+    several times faster (numpy's reduction over a short last axis is slow)."""
+    a = np.abs(d)
+    return np.maximum(np.maximum(a[..., 0], a[..., 1]), a[..., 2])
 
 
 def _background_field(rgb: np.ndarray, strength: np.ndarray) -> np.ndarray | None:
@@ -166,7 +173,12 @@ def _check_line_drawing(ink: np.ndarray, skel: np.ndarray) -> None:
 
     rr, cc = np.nonzero(ink)
     extent = float(np.hypot(np.ptp(rr) + 1, np.ptp(cc) + 1))
-    width = 2.0 * float(np.median(distance_transform_edt(ink)[skel]))
+    # the distance transform of the ink's bounding box (one background pixel round it) is
+    # the whole image's there: everything outside is background
+    r0, r1, c0, c1 = rr.min(), rr.max() + 1, cc.min(), cc.max() + 1
+    box = np.zeros((r1 - r0 + 2, c1 - c0 + 2), dtype=bool)
+    box[1:-1, 1:-1] = ink[r0:r1, c0:c1]
+    width = 2.0 * float(np.median(distance_transform_edt(box)[1:-1, 1:-1][skel[r0:r1, c0:c1]]))
     if width > MAX_WIDTH_FRACTION * extent:
         raise SketchImageError(
             "this looks like a filled shape or a photo, not a line drawing "
@@ -250,19 +262,21 @@ def skeleton_strokes(ink: np.ndarray, min_speck_px: int = 3) -> list[Stroke]:
     return strokes
 
 
-def normalize_user_sketch(image, config: SketchConfig = SketchConfig()) -> np.ndarray:
+def normalize_user_sketch(image, config: SketchConfig = SketchConfig(), max_side: int = MAX_INPUT_SIDE) -> np.ndarray:
     """A hand-drawn sketch in the framing, line width and contrast of rendered ones.
 
     image: a path (PNG, JPEG or anything PIL reads), a PIL image, or an array
     (h, w), (h, w, 3) or (h, w, 4) (uint8 or float in [0, 1]). Dark, light or
     coloured strokes on a plain or unevenly lit background of any colour, or
-    opaque strokes on a transparent background; inputs above 2048 px a side
-    are box-reduced first. Returns (size, size) float32 in [0, 1], white = 1.
+    opaque strokes on a transparent background; inputs above ``max_side`` px a side
+    (2048 by default; the service uses twice the sketch size, which costs a quarter of
+    the time on a 512 px canvas) are box-reduced first. Returns (size, size) float32 in
+    [0, 1], white = 1.
     Raises :class:`SketchImageError` for a non-image, an empty or photo-like image.
     """
     from scipy.ndimage import gaussian_filter
 
-    strength = ink_map(image)
+    strength = ink_map(image, max_side)
     # A light blur evens out JPEG ringing and ragged edges before thresholding.
     sigma = 0.6 * max(1.0, max(strength.shape) / 512)
     ink = _binarize(gaussian_filter(strength, sigma))
