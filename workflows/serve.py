@@ -314,7 +314,14 @@ class DesignService:
     def __init__(self, cfg: ServeConfig):
         import torch
 
-        torch.set_num_threads(int(os.environ.get("GARMENT_SERVE_THREADS", "1")))
+        threads = int(os.environ.get("GARMENT_SERVE_THREADS", "1"))
+        torch.set_num_threads(threads)
+        try:  # one BLAS thread per request thread: pools per replica only fight over the cores
+            from threadpoolctl import threadpool_limits
+
+            self._blas = threadpool_limits(threads)
+        except ImportError:  # pragma: no cover
+            self._blas = None
         self.cfg = cfg
         self.models = ModelSet(cfg)
         self._jobs = None
@@ -798,7 +805,7 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
         return FastJSON(st)
 
     # ------------------------------------------------------------ the UI
-    ui = Path(ui_dir or cfg.ui_dir or DEFAULT_UI_DIR)
+    ui = Path(ui_dir or cfg.ui_dir or os.environ.get("GARMENT_UI_DIR") or DEFAULT_UI_DIR)
 
     @app.get("/", include_in_schema=False)
     def index():
@@ -865,9 +872,7 @@ def build_app(args: dict):
         if k in a:
             a[k] = int(a[k])
     ServeConfig.from_dict(a)  # fail here, with the reason, rather than in a replica
-    one = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}  # no BLAS thread pools per replica
-    opts = {"name": "GarmentService", "max_ongoing_requests": ongoing,
-            "ray_actor_options": {"num_cpus": cpus, "runtime_env": {"env_vars": one}},
+    opts = {"name": "GarmentService", "max_ongoing_requests": ongoing, "ray_actor_options": {"num_cpus": cpus},
             "health_check_period_s": 10}
     if replicas == "auto":
         opts["autoscaling_config"] = {"min_replicas": 1, "max_replicas": 4, "target_ongoing_requests": 4}
