@@ -212,10 +212,11 @@ def start_service(uri: str, *, extra: tuple = (), timeout: float = 240.0):
     return proc, url, tmp
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def service(serve_registry):
     """The real service (Ray Serve, FastAPI, the registry's @production models) on a free
-    loopback port for the whole session. Yields {"url", "uri", "proc", "log", ...registry}."""
+    loopback port for one test module (its Ray is gone before the next module's timing-
+    sensitive tests run). Yields {"url", "uri", "proc", "log", ...registry}."""
     pytest.importorskip("ray")
     pytest.importorskip("fastapi")
     proc, url, tmp = start_service(serve_registry["uri"], extra=("--reload-interval", "3"))

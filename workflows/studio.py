@@ -1,7 +1,7 @@
 """The main job on one machine, end to end: build (or continue) a dataset, train the shared
 shape space on it, register and promote the models, and serve the designers' UI.
 
-    garment studio [--config configs/small.yaml] [--train-config configs/train/small.yaml] [--port 8000]
+    garment studio [--config configs/studio.yaml] [--train-config configs/train/studio.yaml] [--port 8000]
 
 Each step is the command a user would run by hand (``garment dataset build``, ``garment
 train``, ``garment retrain --promote``, ``garment serve``), in order, on the embedded default
@@ -21,8 +21,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def add_studio_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", default=str(REPO / "configs" / "small.yaml"), help="dataset build config")
-    p.add_argument("--train-config", default=str(REPO / "configs" / "train" / "small.yaml"), help="training config")
+    p.add_argument("--config", default=str(REPO / "configs" / "studio.yaml"), help="dataset build config")
+    p.add_argument("--train-config", default=str(REPO / "configs" / "train" / "studio.yaml"), help="training config")
     p.add_argument("--store", help="the dataset store (default: the build config's)")
     p.add_argument("--mlflow-uri", help="MLflow store (default: sqlite beside the dataset)")
     p.add_argument("--retrain", action="store_true", help="train even where a production model exists")
@@ -61,6 +61,7 @@ def studio_from_args(args: argparse.Namespace) -> int:
     print(f"studio 1/4: dataset {build.store} ({build.samples_per_type} per type of {', '.join(build.garment_types)})",
           flush=True)
     rep = run_build(build)
+    print(f"build {rep.status}: {rep.ok} ok, {rep.failed} failed this run in {rep.wall_s:.0f} s", flush=True)
     print(format_summary(rep.summary), flush=True)
     if rep.status != "finished":
         print("studio: the build was interrupted; run the same command again to continue", file=sys.stderr)

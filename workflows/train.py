@@ -94,12 +94,17 @@ def _ray_context(cfg: TrainConfig):
             ckpt = None
             tmp = None
             epoch = int(metrics["epoch"])
-            if self.rank == 0 and make_state is not None and (epoch % cfg.checkpoint_every == 0 or epoch == cfg.epochs):
+            due = epoch % cfg.checkpoint_every == 0 or epoch == cfg.epochs
+            if self.rank == 0 and self.uri and self.run_id:
+                T.log_metrics(self.uri, self.run_id, {k: v for k, v in metrics.items() if k != "epoch"}, step=epoch)
+            if not due:
+                # every rank skips the same epochs; a report waits on the controller (~1-2 s
+                # here), which dwarfs an epoch on a few dozen drapes
+                return
+            if self.rank == 0 and make_state is not None:
                 tmp = tempfile.mkdtemp(prefix="gckpt")
                 torch.save(make_state(), os.path.join(tmp, "state.pt"))
                 ckpt = ray.train.Checkpoint.from_directory(tmp)
-            if self.rank == 0 and self.uri and self.run_id:
-                T.log_metrics(self.uri, self.run_id, {k: v for k, v in metrics.items() if k != "epoch"}, step=epoch)
             ray.train.report({k: float(v) for k, v in metrics.items()}, checkpoint=ckpt)
             if tmp:
                 shutil.rmtree(tmp, ignore_errors=True)

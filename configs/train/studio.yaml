@@ -1,8 +1,8 @@
-# The main job's training (garment studio): a quick model of each type on the small dataset
-# (configs/small.yaml), enough to try the designers' UI; a model worth designing with needs a
+# The main job's training (garment studio): a quick model of each type on the studio dataset
+# (configs/studio.yaml), enough to try the designers' UI; a model worth designing with needs a
 # few hundred drapes per type (configs/laptop.yaml and configs/train/default.yaml).
 name: studio
-store: out/datasets/small.zarr
+store: out/datasets/studio.zarr
 garment_types: [shirt, skirt, kimono]
 model:
   feature: hog
@@ -11,7 +11,8 @@ model:
   s2l_width: 256
   norm: none
   residual: true
-epochs: 150
+epochs: 120
+checkpoint_every: 40       # a Ray Train checkpoint costs more than an epoch on a dozen drapes
 batch_size: 16
 lr: 0.001
 lr_schedule: cosine

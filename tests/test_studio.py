@@ -1,0 +1,78 @@
+"""The main job (``garment studio``) end to end on a one-type miniature: a real dataset build
+with Newton on a local Ray, training on Ray Train, registration and promotion in MLflow, then
+the designers' service on a loopback port; a second run simulates and trains nothing."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+
+import pytest
+
+pytest.importorskip("ray")
+pytest.importorskip("torch")
+pytest.importorskip("newton")
+mlflow = pytest.importorskip("mlflow")
+
+from conftest import REPO, free_port, kill_group  # noqa: E402
+
+
+@pytest.fixture()
+def rtmp():
+    d = tempfile.mkdtemp(prefix="gst", dir="/tmp")  # short: Ray's socket paths are length-limited
+    yield d
+    shutil.rmtree(d, ignore_errors=True)
+
+
+def test_studio_builds_trains_promotes_and_serves(tmp_path, rtmp):
+    store = tmp_path / "studio.zarr"
+    build = tmp_path / "build.json"
+    build.write_text(json.dumps({
+        "name": "studio-test", "garment_types": ["skirt"], "samples_per_type": 3, "resolution": "coarse",
+        "sketches_per_drape": 2, "time_budget_s": 25, "retry_gentler": False, "store": str(store),
+        "progress_interval_s": 5, "workers": 2, "test_fraction": 0.0}))
+    train = tmp_path / "train.json"
+    train.write_text(json.dumps({
+        "store": str(store), "garment_types": ["skirt"], "epochs": 12, "batch_size": 8, "patience": 0,
+        "val_fraction": 0.0, "style_epochs": 5, "baseline": False, "checkpoint_every": 6,
+        "model": {"s2l_width": 64, "n_pca": 10}, "storage_path": str(tmp_path / "runs"), "name": "studio-test"}))
+    env = {**os.environ, "TMPDIR": rtmp, "RAY_TMPDIR": rtmp, "RAY_USAGE_STATS_ENABLED": "0",
+           "MLFLOW_DISABLE_TELEMETRY": "true", "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
+    env.pop("RAY_ADDRESS", None)
+    cmd = [sys.executable, "-m", "garment_ops.cli", "studio", "--config", str(build), "--train-config", str(train)]
+    r = subprocess.run(cmd + ["--no-serve"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-4000:]
+    for step in ("studio 1/4: dataset", "studio 2/4: training skirt", "studio 3/4: promoting"):
+        assert step in out
+    assert "garment-skirt version 1 -> production" in out
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"  # beside the store
+    client = mlflow.tracking.MlflowClient(uri, registry_uri=uri)
+    mv = client.get_model_version_by_alias("garment-skirt", "production")
+    assert str(mv.version) == "1" and "garment studio" in mv.tags.get("production_reason", "")
+
+    # again, now serving: nothing is simulated or trained twice, and the UI comes up on loopback
+    port = free_port()
+    log = open(tmp_path / "studio2.log", "w")
+    proc = subprocess.Popen(cmd + ["--port", str(port)], env=env, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    try:
+        t0 = time.monotonic()
+        while "is up at" not in (tmp_path / "studio2.log").read_text():
+            assert proc.poll() is None and time.monotonic() - t0 < 400, (tmp_path / "studio2.log").read_text()[-3000:]
+            time.sleep(1)
+        text = (tmp_path / "studio2.log").read_text()
+        assert f"http://127.0.0.1:{port}/" in text
+        assert "build finished: 0 ok, 0 failed this run" in text and "production models exist" in text, text[-3000:]
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/readyz", timeout=30) as resp:
+            ready = json.loads(resp.read())
+        assert ready["models"]["skirt"]["version"] == "1"
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=30) as resp:
+            assert resp.status == 200 and "text/html" in resp.headers["Content-Type"]
+    finally:
+        kill_group(proc)
+    assert len(client.search_model_versions("name='garment-skirt'")) == 1  # no second training
