@@ -136,6 +136,20 @@ def test_numpy_gradient_matches_torch_autograd(model, design):
     assert a.style_distance == pytest.approx(b.style_distance, rel=1e-3)
 
 
+def test_proximity_keeps_the_design_nearer_the_naive_one(model, design):
+    params, material, betas, targets = design
+    span = np.array([s["high"] - s["low"] for s in model.space.param_specs])
+    naive = np.array([params[s["name"]] for s in model.space.param_specs])
+    moves, dists = [], []
+    for w in (0.0, 0.3, 100.0):
+        r = R.retarget(model, params, material, betas, targets[1], proximity=w)[0]
+        moves.append(np.linalg.norm((np.array([r.params[s["name"]] for s in model.space.param_specs]) - naive) / span))
+        dists.append(r.style_distance)
+        assert r.style_distance <= r.naive_style_distance
+    assert moves[0] > moves[1] > moves[2] and moves[2] < 0.01
+    assert dists[0] <= dists[1] + 1e-9 <= dists[2] + 2e-9
+
+
 def test_unsewable_optimum_falls_back_towards_the_naive_design(model, design, results, monkeypatch):
     params, material, betas, targets = design
     naive = np.array([params[s["name"]] for s in model.space.param_specs])
@@ -177,11 +191,12 @@ def test_unsewable_optimum_falls_back_towards_the_naive_design(model, design, re
     (dict(targets=[[0.0] * 9 + [float("nan")]]), r"target body 0: body betas\[9\] is nan"),
     (dict(max_iter=0), "max_iter must be an integer"),
     (dict(backend="gpu"), "backend must be"),
+    (dict(proximity=-1.0), "proximity must be a number"),
 ])
 def test_bad_inputs_are_named(model, design, change, match):
     params, material, betas, targets = design
     kw = dict(params=params, material=material, betas=betas, targets=targets[:1])
-    opts = {k: change.pop(k) for k in ("max_iter", "backend") if k in change}
+    opts = {k: change.pop(k) for k in ("max_iter", "backend", "proximity") if k in change}
     kw.update(change)
     with pytest.raises(ParameterError, match=match):
         R.retarget(model, kw["params"], kw["material"], kw["betas"], kw["targets"], **opts)

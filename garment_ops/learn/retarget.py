@@ -46,6 +46,8 @@ FTOL = 1e-10
 """L-BFGS-B stops when the squared style distance falls by less than this fraction in an iteration."""
 GTOL = 1e-8
 """... or when the largest projected gradient component is below this."""
+DEFAULT_PROXIMITY = 0.0
+"""Weight of the proximal term (see :func:`retarget`)."""
 BISECT_STEPS = 10
 """Bisection steps on naive -> G' when G' is not sewable (the stop is within 2^-10 of the segment)."""
 
@@ -282,17 +284,22 @@ def _style_of_design(model: GarmentModel, backend: str = "auto"):
     return _TorchPath(model)
 
 
-def _optimise(f, u_fixed: np.ndarray, g_slice: slice, target_style: np.ndarray, max_iter: int):
-    """L-BFGS-B on the garment part of one unit vector u_fixed (p,), inside [0, 1].
-    Returns (x (d_G,), scipy result)."""
+def _optimise(f, u_fixed: np.ndarray, g_slice: slice, target_style: np.ndarray, max_iter: int, proximity: float = 0.0):
+    """L-BFGS-B on the garment part of one unit vector u_fixed (p,), inside [0, 1], from the
+    naive G: squared style distance + proximity * ||x - x_naive||^2. Returns (x (d_G,), scipy result)."""
     from scipy.optimize import minimize
+
+    x0 = np.clip(u_fixed[g_slice], 0.0, 1.0)
 
     def fun(x: np.ndarray):
         u = u_fixed.copy()
         u[g_slice] = x
-        return f.loss_grad(u, g_slice, target_style)
+        loss, grad = f.loss_grad(u, g_slice, target_style)
+        if proximity:
+            dx = x - x0
+            loss, grad = loss + proximity * float(dx @ dx), grad + 2.0 * proximity * dx
+        return loss, grad
 
-    x0 = np.clip(u_fixed[g_slice], 0.0, 1.0)
     res = minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * len(x0),
                    options={"maxiter": max_iter, "ftol": FTOL, "gtol": GTOL, "maxcor": 10})
     return np.clip(res.x, 0.0, 1.0), res
@@ -345,7 +352,8 @@ def _checked_design(model: GarmentModel, params, material, betas):
 
 
 def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter: int = DEFAULT_MAX_ITER,
-             check_sewable: bool = True, resolution: str = "coarse", backend: str = "auto") -> list[RetargetResult]:
+             proximity: float = DEFAULT_PROXIMITY, check_sewable: bool = True, resolution: str = "coarse",
+             backend: str = "auto") -> list[RetargetResult]:
     """Retarget the design (G, material, B) to each target body, keeping its style.
 
     model: the garment type's :class:`GarmentModel`.
@@ -356,6 +364,9 @@ def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter:
     betas: (10,) the source body B, inside the body box (|b_i| <= 1).
     targets: (n, 10) or (10,) target bodies B', 1 <= n <= MAX_TARGETS, each inside the box.
     max_iter: L-BFGS-B iterations per body.
+    proximity: weight of a proximal term proximity * ||u_G' - u_G||^2 (unit space) added to the
+        squared style distance: it keeps G' near the naive G, where the model's predictions
+        are trustworthy (0: the paper's objective, the style distance alone).
     check_sewable: build each G' on its body with the pattern module (``make_sample``) and
         fall back towards the naive G when it is not sewable.
     resolution: template resolution of that check ("coarse" or "default").
@@ -367,6 +378,8 @@ def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter:
     out of range, wrong shapes or bodies outside the box.
     """
     max_iter = _max_iter(max_iter)
+    if isinstance(proximity, bool) or not isinstance(proximity, (int, float)) or not 0.0 <= float(proximity) <= 1e6:
+        raise ParameterError(f"proximity must be a number in [0, 1e6], got {clip(proximity)}")
     if resolution not in ("coarse", "default"):
         raise ParameterError(f"resolution must be coarse or default, got {clip(resolution)}")
     g, mat, b = _checked_design(model, params, material, betas)
@@ -383,7 +396,7 @@ def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter:
     for bt in tb:
         u = sp.normalise(g[None], mat[None], bt[None])[0]
         x0 = np.clip(u[gs], 0.0, 1.0)
-        x, res = _optimise(f, u, gs, s0, max_iter)
+        x, res = _optimise(f, u, gs, s0, max_iter, float(proximity))
 
         def dist(xg: np.ndarray) -> float:
             uu = u.copy()
