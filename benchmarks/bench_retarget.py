@@ -2,7 +2,7 @@
 
     python benchmarks/bench_retarget.py [--store ../shared/datasets/train-v1.zarr] [--type skirt]
         [--k 6] [--bodies 2] [--body-seed 1000] (--model DIR | --mlflow-uri URI [--alias production])
-        [--max-iter 50] [--budget-s 150] [--json]
+        [--max-iter 50] [--proximity W ..] [--budget-s 150] [--json]
 
 For each of the first ``--k`` ok samples of the store's test split (design G, material, body B,
 its simulated drape and clean sketch) and ``--bodies`` target bodies B' each (``sample_betas``
@@ -44,10 +44,13 @@ def main(argv=None) -> int:
     p.add_argument("--mlflow-uri", metavar="URI")
     p.add_argument("--alias", default="production")
     p.add_argument("--max-iter", type=int, default=None)
+    p.add_argument("--proximity", type=float, nargs="+", default=None, metavar="W",
+                   help="proximal weight(s) of the retargeting objective to compare (default: the library's)")
     p.add_argument("--budget-s", type=float, default=150.0, help="simulation budget per drape attempt")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    log = (lambda *_: None) if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
+    def log(line: str) -> None:  # progress on stderr, with --json too
+        print(line, file=sys.stderr, flush=True)
 
     import numpy as np
     import torch
@@ -57,13 +60,14 @@ def main(argv=None) -> int:
     from garment_ops.drape import DrapeSettings, Draper
     from garment_ops.learn.data import index_store, read_samples
     from garment_ops.learn.model import hog_features
-    from garment_ops.learn.retarget import DEFAULT_MAX_ITER, retarget
+    from garment_ops.learn.retarget import DEFAULT_MAX_ITER, DEFAULT_PROXIMITY, retarget
     from garment_ops.patterns import make_sample
     from garment_ops.sketch import SketchConfig, render_sketch
     from workflows.retarget import load_model
 
     model, source = load_model(args.type, mlflow_uri=args.mlflow_uri, alias=args.alias, model_dir=args.model)
     max_iter = args.max_iter or DEFAULT_MAX_ITER
+    args.proximity = args.proximity if args.proximity is not None else [DEFAULT_PROXIMITY]
     idx = index_store(args.store, args.type)
     rows_idx = idx.test[: args.k]
     s = read_samples(args.store, args.type, rows_idx)
@@ -74,9 +78,8 @@ def main(argv=None) -> int:
     log(f"model {source}; {len(s)} {args.type} test samples x {args.bodies} bodies; warming the simulator ...")
     compile_s = draper.warm_up()
 
-    def hog_dist(a, b) -> float:
-        h = hog_features(np.stack([a, b]))
-        return float(np.linalg.norm(h[0] - h[1]))
+    def hog(img):  # each image on its own: the store's sketches are uint8, rendered ones float in [0, 1]
+        return hog_features(np.asarray(img)[None])[0].astype(np.float64)
 
     def simulate(params: dict, material: dict, bt):
         body = make_body(bt)
@@ -85,90 +88,110 @@ def main(argv=None) -> int:
         ok = res.ok and res.verts is not None and np.isfinite(res.verts).all()
         return (res.verts if ok else None), res.status + ("" if ok else f" ({res.reason})"), float(res.seconds)
 
-    t_opt, t_full, rows = [], [], []
+    def dist(verts, h_orig) -> float:
+        return float(np.linalg.norm(hog(render_sketch(verts, faces, scfg)) - h_orig))
+
+    variants = [float(v) for v in args.proximity]
+    t_opt = {v: [] for v in variants}
+    t_full = {v: [] for v in variants}
+    rows = []
     t_start = time.perf_counter()
     for i in range(len(s)):
-        targets = np.stack([sample_betas(np.random.default_rng(args.body_seed + i * args.bodies + j))
-                            for j in range(args.bodies)])
+        seeds = [args.body_seed + i * args.bodies + j for j in range(args.bodies)]
+        targets = np.stack([sample_betas(np.random.default_rng(sd)) for sd in seeds])
         g, mat, b = s.params[i], s.material[i], s.betas[i]
-        t0 = time.perf_counter()
-        res = retarget(model, g, mat, b, targets, max_iter=max_iter)
-        t_full.append((time.perf_counter() - t0) / len(targets))
-        t0 = time.perf_counter()
-        retarget(model, g, mat, b, targets, max_iter=max_iter, check_sewable=False)
-        t_opt.append((time.perf_counter() - t0) / len(targets))
-        original = s.sketches[i, 0]
-        naive_params = {sp["name"]: float(v) for sp, v in zip(model.space.param_specs, g)}
-        for j, r in enumerate(res):
-            row = {"sample": int(s.index[i]), "body": j, "body_seed": args.body_seed + i * args.bodies + j,
-                   "style_naive": r.naive_style_distance, "style_retargeted": r.style_distance,
-                   "iterations": r.iterations, "sewable": r.sewable, "fallback": r.fallback}
-            # the model's own predicted drapes, sketched (no simulation)
-            row["hog_pred_naive"] = hog_dist(render_sketch(r.naive_verts, faces, scfg), original)
-            row["hog_pred_retargeted"] = hog_dist(render_sketch(r.verts, faces, scfg), original)
-            v_ret, st_ret, sec_ret = simulate(r.params, r.material, r.betas)
-            v_nai, st_nai, sec_nai = simulate(naive_params, r.material, r.betas)
-            row.update(sim_retargeted=st_ret, sim_naive=st_nai, sim_seconds=sec_ret + sec_nai)
-            if v_ret is not None and v_nai is not None:
-                row["hog_sim_naive"] = hog_dist(render_sketch(v_nai, faces, scfg), original)
-                row["hog_sim_retargeted"] = hog_dist(render_sketch(v_ret, faces, scfg), original)
+        h_orig = hog(s.sketches[i, 0])  # the sample's own clean sketch (its drape on B)
+        by_variant = {}
+        for v in variants:
+            t0 = time.perf_counter()
+            by_variant[v] = retarget(model, g, mat, b, targets, max_iter=max_iter, proximity=v)
+            t_full[v].append((time.perf_counter() - t0) / len(targets))
+            t0 = time.perf_counter()
+            retarget(model, g, mat, b, targets, max_iter=max_iter, proximity=v, check_sewable=False)
+            t_opt[v].append((time.perf_counter() - t0) / len(targets))
+        naive_params = {sp["name"]: float(x) for sp, x in zip(model.space.param_specs, g)}
+        for j, bt in enumerate(targets):
+            r0 = by_variant[variants[0]][j]
+            v_nai, st_nai, sec = simulate(naive_params, r0.material, bt)
+            row = {"sample": int(s.index[i]), "body": j, "body_seed": seeds[j], "sim_naive": st_nai,
+                   "style_naive": r0.naive_style_distance, "hog_pred_naive": dist(r0.naive_verts, h_orig),
+                   "sim_seconds": sec, "variants": {}}
+            if v_nai is not None:
+                row["hog_sim_naive"] = dist(v_nai, h_orig)
+            for v in variants:
+                r = by_variant[v][j]
+                v_ret, st_ret, sec = simulate(r.params, r.material, bt)
+                row["sim_seconds"] += sec
+                cell = {"style": r.style_distance, "iterations": r.iterations, "sewable": r.sewable,
+                        "fallback": r.fallback, "sim": st_ret, "hog_pred": dist(r.verts, h_orig), "params": r.params}
+                if v_ret is not None:
+                    cell["hog_sim"] = dist(v_ret, h_orig)
+                row["variants"][v] = cell
             rows.append(row)
-            log(f"  #{row['sample']} body {j}: style {r.naive_style_distance:.3f} -> {r.style_distance:.3f}; "
-                f"drapes {st_ret} / {st_nai} in {row['sim_seconds']:.0f} s; "
-                + (f"HOG to the original: naive {row['hog_sim_naive']:.3f}, retargeted {row['hog_sim_retargeted']:.3f}"
-                   if "hog_sim_naive" in row else "no HOG comparison (a drape failed)"))
+            log(f"  #{row['sample']} body {j}: HOG to the original sketch, simulated: naive "
+                f"{_f(row.get('hog_sim_naive'))}, retargeted " + ", ".join(
+                    f"{_f(c.get('hog_sim'))} (proximity {v:g}, style {row['style_naive']:.3f} -> {c['style']:.3f})"
+                    for v, c in row["variants"].items()) + f"; {row['sim_seconds']:.0f} s of drapes")
 
-    def share(key_n: str, key_r: str):
-        pairs = [(r[key_n], r[key_r]) for r in rows if key_n in r]
-        if not pairs:
-            return None, 0, 0
+    def share(v, key: str):
+        pairs = [(r[f"{key}_naive"], r["variants"][v][key]) for r in rows
+                 if f"{key}_naive" in r and key in r["variants"][v]]
         wins = sum(rt < nv for nv, rt in pairs)
-        return 100.0 * wins / len(pairs), wins, len(pairs)
+        return (100.0 * wins / len(pairs) if pairs else None), wins, len(pairs)
 
-    sim_pct, sim_w, sim_n = share("hog_sim_naive", "hog_sim_retargeted")
-    pred_pct, pred_w, pred_n = share("hog_pred_naive", "hog_pred_retargeted")
-    out = {
-        "store": args.store, "type": args.type, "model": source, "k": len(s), "bodies": args.bodies,
-        "max_iter": max_iter, "resolution": resolution,
-        "simulated_closer_pct": sim_pct, "simulated_closer": [sim_w, sim_n],
-        "predicted_closer_pct": pred_pct, "predicted_closer": [pred_w, pred_n],
-        "ms_per_retarget": 1000 * statistics.median(t_opt), "ms_per_retarget_with_sew_check": 1000 * statistics.median(t_full),
-        "mean_style_naive": statistics.fmean(r["style_naive"] for r in rows),
-        "mean_style_retargeted": statistics.fmean(r["style_retargeted"] for r in rows),
-        "mean_iterations": statistics.fmean(r["iterations"] for r in rows),
-        "drapes_failed": sum((r["sim_retargeted"] != "ok") + (r["sim_naive"] != "ok") for r in rows),
-        "compile_s": compile_s, "wall_s": time.perf_counter() - t_start, "rows": rows,
-    }
-    for key in ("hog_sim_naive", "hog_sim_retargeted", "hog_pred_naive", "hog_pred_retargeted"):
-        vals = [r[key] for r in rows if key in r]
-        out[f"mean_{key}"] = statistics.fmean(vals) if vals else None
+    out = {"store": args.store, "type": args.type, "model": source, "k": len(s), "bodies": args.bodies,
+           "max_iter": max_iter, "resolution": resolution, "compile_s": compile_s,
+           "drapes_failed": sum((r["sim_naive"] != "ok") + sum(c["sim"] != "ok" for c in r["variants"].values())
+                                for r in rows),
+           "mean_hog_sim_naive": _mean(r.get("hog_sim_naive") for r in rows),
+           "mean_hog_pred_naive": _mean(r["hog_pred_naive"] for r in rows),
+           "mean_style_naive": _mean(r["style_naive"] for r in rows), "variants": {}, "rows": rows}
+    for v in variants:
+        sp_, sw, sn = share(v, "hog_sim")
+        pp, pw, pn = share(v, "hog_pred")
+        out["variants"][v] = {
+            "simulated_closer_pct": sp_, "simulated_closer": [sw, sn], "predicted_closer_pct": pp, "predicted_closer": [pw, pn],
+            "mean_hog_sim": _mean(r["variants"][v].get("hog_sim") for r in rows),
+            "mean_hog_pred": _mean(r["variants"][v]["hog_pred"] for r in rows),
+            "mean_style": _mean(r["variants"][v]["style"] for r in rows),
+            "mean_iterations": _mean(r["variants"][v]["iterations"] for r in rows),
+            "ms_per_retarget": 1000 * statistics.median(t_opt[v]),
+            "ms_per_retarget_with_sew_check": 1000 * statistics.median(t_full[v]),
+        }
+    out["wall_s"] = time.perf_counter() - t_start
     if args.json:
         print(json.dumps(out, indent=1))
         return 0
-    print(f"{args.type}: {len(s)} test samples x {args.bodies} bodies, model {source}")
-    print(" sample body  style naive -> retargeted  HOG to original (sim) naive / retargeted  (predicted) naive / retargeted")
+    print(f"{args.type}: {len(s)} test samples x {args.bodies} bodies, model {source}; HOG distance of each "
+          "sketch to the sample's own (simulated drapes; the model's predicted drapes in brackets)")
+    head = " sample body  naive          " + "".join(f"  proximity {v:<8g}" for v in variants)
+    print(head)
     for r in rows:
-        sim = (f"{r['hog_sim_naive']:.3f} / {r['hog_sim_retargeted']:.3f}" if "hog_sim_naive" in r
-               else f"failed: {r['sim_retargeted']} / {r['sim_naive']}")
-        print(f" {r['sample']:>6} {r['body']:>4}  {r['style_naive']:>11.4f} -> {r['style_retargeted']:<11.4f}"
-              f"  {sim:>35}  {r['hog_pred_naive']:>17.3f} / {r['hog_pred_retargeted']:.3f}")
-
-    def pct(v):
-        return "n/a" if v is None else f"{v:.0f} %"
-
-    print(f"retargeted sketch closer to the original than the naive one: simulated {pct(sim_pct)} ({sim_w} of {sim_n}; "
-          f"target >= 80 %), predicted {pct(pred_pct)} ({pred_w} of {pred_n})")
-    print(f"mean HOG distance to the original, simulated: naive {_f(out['mean_hog_sim_naive'])}, retargeted "
-          f"{_f(out['mean_hog_sim_retargeted'])}; mean style distance: naive {out['mean_style_naive']:.4f}, "
-          f"retargeted {out['mean_style_retargeted']:.4f}")
-    print(f"retarget on one thread: {out['ms_per_retarget']:.0f} ms per body (optimisation, {out['mean_iterations']:.0f} "
-          f"L-BFGS-B iterations on average), {out['ms_per_retarget_with_sew_check']:.0f} ms with the sewability check; "
-          f"{out['drapes_failed']} drapes failed; wall {out['wall_s']:.0f} s (simulator warm-up {compile_s:.0f} s)")
+        cells = "".join(f"  {_f(c.get('hog_sim')):>6} ({c['hog_pred']:.2f})" for c in r["variants"].values())
+        print(f" {r['sample']:>6} {r['body']:>4}  {_f(r.get('hog_sim_naive')):>6} ({r['hog_pred_naive']:.2f}){cells}")
+    for v, o in out["variants"].items():
+        print(f"proximity {v:g}: retargeted sketch closer to the original than the naive one: simulated "
+              f"{_pct(o['simulated_closer_pct'])} ({o['simulated_closer'][0]} of {o['simulated_closer'][1]}; target >= 80 %), "
+              f"predicted {_pct(o['predicted_closer_pct'])} ({o['predicted_closer'][0]} of {o['predicted_closer'][1]}); "
+              f"mean HOG distance {_f(o['mean_hog_sim'])} (naive {_f(out['mean_hog_sim_naive'])}); style distance "
+              f"{o['mean_style']:.3f} (naive {out['mean_style_naive']:.3f}); {o['ms_per_retarget']:.0f} ms per body on one "
+              f"thread ({o['mean_iterations']:.0f} L-BFGS-B iterations), {o['ms_per_retarget_with_sew_check']:.0f} ms with "
+              "the sewability check")
+    print(f"{out['drapes_failed']} drapes failed; wall {out['wall_s']:.0f} s (simulator warm-up {compile_s:.0f} s)")
     return 0
 
 
 def _f(v) -> str:
     return "n/a" if v is None else f"{v:.3f}"
+
+
+def _pct(v) -> str:
+    return "n/a" if v is None else f"{v:.0f} %"
+
+
+def _mean(values):
+    vals = [v for v in values if v is not None]
+    return statistics.fmean(vals) if vals else None
 
 
 if __name__ == "__main__":

@@ -143,13 +143,15 @@ def source_betas(arg: list[str] | None, from_file):
 
 
 def run_retarget(model, params: dict, material: dict, betas, targets, out_dir: str | Path, *, source: str = "",
-                 max_iter: int | None = None) -> dict:
+                 max_iter: int | None = None, proximity: float | None = None) -> dict:
     """Retarget, write the files into ``out_dir`` and return the summary dict."""
     from garment_ops.drape.export import write_obj_uv
-    from garment_ops.learn.retarget import DEFAULT_MAX_ITER, retarget, source_drape
+    from garment_ops.learn.retarget import DEFAULT_MAX_ITER, DEFAULT_PROXIMITY, retarget, source_drape
 
+    max_iter = max_iter or DEFAULT_MAX_ITER
+    proximity = DEFAULT_PROXIMITY if proximity is None else proximity
     t0 = time.perf_counter()
-    results = retarget(model, params, material, betas, targets, max_iter=max_iter or DEFAULT_MAX_ITER)
+    results = retarget(model, params, material, betas, targets, max_iter=max_iter, proximity=proximity)
     seconds = time.perf_counter() - t0
     src = source_drape(model, params, material, betas)
     out = Path(out_dir)
@@ -168,7 +170,8 @@ def run_retarget(model, params: dict, material: dict, betas, targets, out_dir: s
             "garment_type": model.garment_type, "model": source, "out": str(out),
             "source": {"params": {s["name"]: float(params.get(s["name"], s["default"])) for s in model.space.param_specs},
                        "material": results[0].material, "betas": [float(b) for b in betas], "drape": "source.obj"},
-            "targets": rows, "seconds": seconds, "ms_per_target": 1000.0 * seconds / len(results),
+            "max_iter": max_iter, "proximity": proximity, "targets": rows, "seconds": seconds,
+            "ms_per_target": 1000.0 * seconds / len(results),
         }
         (out / "summary.json").write_text(json.dumps(summary, indent=1))
     except OSError as exc:
@@ -219,6 +222,8 @@ def add_retarget_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--alias", metavar="NAME", help="registered model alias (default: production)")
     p.add_argument("--model", metavar="DIR", help="a model folder (model.json) or a folder of <type>/ model folders")
     p.add_argument("--max-iter", type=int, metavar="N", help="L-BFGS-B iterations per body (default 50)")
+    p.add_argument("--proximity", type=float, metavar="W",
+                   help="weight of the pull towards the original parameters (default: the library's; 0: style alone)")
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -229,7 +234,8 @@ def retarget_from_args(args: argparse.Namespace) -> int:
     if args.max_iter is not None and args.max_iter < 1:
         raise ParameterError("--max-iter must be >= 1")
     model, source = load_model(args.type, mlflow_uri=args.mlflow_uri, alias=args.alias, model_dir=args.model)
-    summary = run_retarget(model, params, material, betas, targets, args.out, source=source, max_iter=args.max_iter)
+    summary = run_retarget(model, params, material, betas, targets, args.out, source=source, max_iter=args.max_iter,
+                           proximity=args.proximity)
     if args.json:
         print(json.dumps(summary, indent=1))
     else:
