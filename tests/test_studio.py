@@ -5,6 +5,7 @@ the designers' service on a loopback port; a second run simulates and trains not
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -44,35 +45,35 @@ def test_studio_builds_trains_promotes_and_serves(tmp_path, rtmp):
            "MLFLOW_DISABLE_TELEMETRY": "true", "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
     env.pop("RAY_ADDRESS", None)
     cmd = [sys.executable, "-m", "garment_ops.cli", "studio", "--config", str(build), "--train-config", str(train)]
-    r = subprocess.run(cmd + ["--no-serve"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=900)
-    out = r.stdout + r.stderr
-    assert r.returncode == 0, out[-4000:]
-    for step in ("studio 1/4: dataset", "studio 2/4: training skirt", "studio 3/4: promoting"):
-        assert step in out
-    assert "garment-skirt version 1 -> production" in out
+    port = free_port()
+    logf = tmp_path / "studio.log"
+    proc = subprocess.Popen(cmd + ["--port", str(port)], env=env, cwd=tmp_path, stdout=open(logf, "w"),
+                            stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        t0 = time.monotonic()
+        while "is up at" not in logf.read_text():
+            assert proc.poll() is None and time.monotonic() - t0 < 900, logf.read_text()[-4000:]
+            time.sleep(2)
+        out = logf.read_text()
+        for step in ("studio 1/4: dataset", "studio 2/4: training skirt", "studio 3/4: promoting", "studio 4/4: serving"):
+            assert step in out
+        assert "garment-skirt version 1 -> production" in out and f"http://127.0.0.1:{port}/" in out
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/readyz", timeout=30) as resp:
+            assert json.loads(resp.read())["models"]["skirt"]["version"] == "1"
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=30) as resp:
+            assert resp.status == 200 and "text/html" in resp.headers["Content-Type"]
+        proc.send_signal(signal.SIGINT)  # Ctrl-C: a clean stop, even after Ray Train ran in this process
+        assert proc.wait(120) == 0, logf.read_text()[-3000:]
+        assert "stopping" in logf.read_text() and "Traceback" not in logf.read_text()
+    finally:
+        kill_group(proc)
     uri = f"sqlite:///{tmp_path / 'mlflow.db'}"  # beside the store
     client = mlflow.tracking.MlflowClient(uri, registry_uri=uri)
     mv = client.get_model_version_by_alias("garment-skirt", "production")
     assert str(mv.version) == "1" and "garment studio" in mv.tags.get("production_reason", "")
 
-    # again, now serving: nothing is simulated or trained twice, and the UI comes up on loopback
-    port = free_port()
-    log = open(tmp_path / "studio2.log", "w")
-    proc = subprocess.Popen(cmd + ["--port", str(port)], env=env, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT,
-                            start_new_session=True)
-    try:
-        t0 = time.monotonic()
-        while "is up at" not in (tmp_path / "studio2.log").read_text():
-            assert proc.poll() is None and time.monotonic() - t0 < 400, (tmp_path / "studio2.log").read_text()[-3000:]
-            time.sleep(1)
-        text = (tmp_path / "studio2.log").read_text()
-        assert f"http://127.0.0.1:{port}/" in text
-        assert "build finished: 0 ok, 0 failed this run" in text and "production models exist" in text, text[-3000:]
-        with urllib.request.urlopen(f"http://127.0.0.1:{port}/readyz", timeout=30) as resp:
-            ready = json.loads(resp.read())
-        assert ready["models"]["skirt"]["version"] == "1"
-        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=30) as resp:
-            assert resp.status == 200 and "text/html" in resp.headers["Content-Type"]
-    finally:
-        kill_group(proc)
-    assert len(client.search_model_versions("name='garment-skirt'")) == 1  # no second training
+    # again: nothing is simulated or trained twice
+    r = subprocess.run(cmd + ["--no-serve"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    assert "build finished: 0 ok, 0 failed this run" in r.stdout and "production models exist" in r.stdout, r.stdout
+    assert len(client.search_model_versions("name='garment-skirt'")) == 1

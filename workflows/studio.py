@@ -11,6 +11,7 @@ and trains only when a type has no production model yet (``--retrain`` trains ag
 
 import argparse
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -73,7 +74,11 @@ def studio_from_args(args: argparse.Namespace) -> int:
     todo = [t for t in train.garment_types if args.retrain or t not in prod]
     if todo:
         print(f"studio 2/4: training {', '.join(todo)} on Ray Train (MLflow {uri})", flush=True)
-        tr = run_train(train.replace(garment_types=tuple(todo)))
+        before = signal.getsignal(signal.SIGINT)
+        try:
+            tr = run_train(train.replace(garment_types=tuple(todo)))
+        finally:  # Ray Train leaves its own Ctrl-C handler behind (it aborts a controller that is gone)
+            signal.signal(signal.SIGINT, before)
         print("studio 3/4: promoting the new models to production", flush=True)
         for t, r in tr.types.items():
             reg = r.registered or {}
