@@ -16,7 +16,12 @@ of seeds ``body-seed + k * bodies + j``):
 Reports how often the retargeted drape's sketch is closer in HOG to the original than the naive
 one's (the paper's claim; target >= 80 %), the same on the model's predicted drapes (no
 simulation), the style distances, and ms per retarget on one thread: the optimisation alone
-and with the sewability check (a body measurement and a pattern build per body).
+and with the sewability check (a body measurement and a pattern build per body). Because HOG
+of a clean sketch follows every fold line (measured: moving the body 5 % of the way to B'
+already costs 2-4 of the ~6 a whole new body costs), it also reports a geometric check that
+ignores folds: each drape framed as the sketch frames it (frontal bounding box centred,
+divided by its diagonal) and its mean vertex distance to the original drape, framed alike.
+``--proximity 0 0.3 1`` compares weights of the proximal term (one naive drape serves all).
 """
 
 from __future__ import annotations
@@ -46,7 +51,7 @@ def main(argv=None) -> int:
     p.add_argument("--max-iter", type=int, default=None)
     p.add_argument("--proximity", type=float, nargs="+", default=None, metavar="W",
                    help="proximal weight(s) of the retargeting objective to compare (default: the library's)")
-    p.add_argument("--budget-s", type=float, default=150.0, help="simulation budget per drape attempt")
+    p.add_argument("--budget-s", type=float, default=150.0, help="simulation CPU budget per drape attempt")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
     def log(line: str) -> None:  # progress on stderr, with --json too
@@ -91,6 +96,17 @@ def main(argv=None) -> int:
     def dist(verts, h_orig) -> float:
         return float(np.linalg.norm(hog(render_sketch(verts, faces, scfg)) - h_orig))
 
+    def framed(verts) -> np.ndarray:
+        """Vertices as the frontal sketch frames them: x, z about the centre of their frontal
+        bounding box and y about its mean, divided by the box's diagonal (the framing rule)."""
+        v = np.asarray(verts, np.float64)
+        lo, hi = v[:, [0, 2]].min(0), v[:, [0, 2]].max(0)
+        c = np.array([(lo[0] + hi[0]) / 2, v[:, 1].mean(), (lo[1] + hi[1]) / 2])
+        return (v - c) / np.linalg.norm(hi - lo)
+
+    def frame_dist(verts, f_orig) -> float:  # % of the framed diagonal, mean per vertex
+        return float(100.0 * np.linalg.norm(framed(verts) - f_orig, axis=1).mean())
+
     variants = [float(v) for v in args.proximity]
     t_opt = {v: [] for v in variants}
     t_full = {v: [] for v in variants}
@@ -101,6 +117,7 @@ def main(argv=None) -> int:
         targets = np.stack([sample_betas(np.random.default_rng(sd)) for sd in seeds])
         g, mat, b = s.params[i], s.material[i], s.betas[i]
         h_orig = hog(s.sketches[i, 0])  # the sample's own clean sketch (its drape on B)
+        f_orig = framed(s.verts[i])
         by_variant = {}
         for v in variants:
             t0 = time.perf_counter()
@@ -118,6 +135,7 @@ def main(argv=None) -> int:
                    "sim_seconds": sec, "variants": {}}
             if v_nai is not None:
                 row["hog_sim_naive"] = dist(v_nai, h_orig)
+                row["frame_sim_naive"] = frame_dist(v_nai, f_orig)
             for v in variants:
                 r = by_variant[v][j]
                 v_ret, st_ret, sec = simulate(r.params, r.material, bt)
@@ -126,6 +144,7 @@ def main(argv=None) -> int:
                         "fallback": r.fallback, "sim": st_ret, "hog_pred": dist(r.verts, h_orig), "params": r.params}
                 if v_ret is not None:
                     cell["hog_sim"] = dist(v_ret, h_orig)
+                    cell["frame_sim"] = frame_dist(v_ret, f_orig)
                 row["variants"][v] = cell
             rows.append(row)
             log(f"  #{row['sample']} body {j}: HOG to the original sketch, simulated: naive "
@@ -144,13 +163,17 @@ def main(argv=None) -> int:
            "drapes_failed": sum((r["sim_naive"] != "ok") + sum(c["sim"] != "ok" for c in r["variants"].values())
                                 for r in rows),
            "mean_hog_sim_naive": _mean(r.get("hog_sim_naive") for r in rows),
+           "mean_frame_sim_naive": _mean(r.get("frame_sim_naive") for r in rows),
            "mean_hog_pred_naive": _mean(r["hog_pred_naive"] for r in rows),
            "mean_style_naive": _mean(r["style_naive"] for r in rows), "variants": {}, "rows": rows}
     for v in variants:
         sp_, sw, sn = share(v, "hog_sim")
         pp, pw, pn = share(v, "hog_pred")
+        fp, fw, fn = share(v, "frame_sim")
         out["variants"][v] = {
             "simulated_closer_pct": sp_, "simulated_closer": [sw, sn], "predicted_closer_pct": pp, "predicted_closer": [pw, pn],
+            "frame_closer_pct": fp, "frame_closer": [fw, fn],
+            "mean_frame_sim": _mean(r["variants"][v].get("frame_sim") for r in rows),
             "mean_hog_sim": _mean(r["variants"][v].get("hog_sim") for r in rows),
             "mean_hog_pred": _mean(r["variants"][v]["hog_pred"] for r in rows),
             "mean_style": _mean(r["variants"][v]["style"] for r in rows),
@@ -177,6 +200,9 @@ def main(argv=None) -> int:
               f"{o['mean_style']:.3f} (naive {out['mean_style_naive']:.3f}); {o['ms_per_retarget']:.0f} ms per body on one "
               f"thread ({o['mean_iterations']:.0f} L-BFGS-B iterations), {o['ms_per_retarget_with_sew_check']:.0f} ms with "
               "the sewability check")
+        print(f"  framed geometry (mean vertex distance in % of the sketch diagonal): retargeted closer "
+              f"{_pct(o['frame_closer_pct'])} ({o['frame_closer'][0]} of {o['frame_closer'][1]}), mean "
+              f"{_f(o['mean_frame_sim'])} % (naive {_f(out['mean_frame_sim_naive'])} %)")
     print(f"{out['drapes_failed']} drapes failed; wall {out['wall_s']:.0f} s (simulator warm-up {compile_s:.0f} s)")
     return 0
 
