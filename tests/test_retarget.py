@@ -32,9 +32,9 @@ N_BODIES = 4
 
 @pytest.fixture(scope="module")
 def model(learn_store):
-    """A small skirt model (80 epochs, no baseline) on the synthetic store."""
-    cfg = TrainConfig(store=learn_store, garment_types=("skirt",), epochs=80, batch_size=16, patience=0,
-                      style_epochs=60, baseline=False, model=ModelConfig(s2l_width=128, n_pca=30))
+    """A small skirt model (50 epochs, no baseline) on the synthetic store."""
+    cfg = TrainConfig(store=learn_store, garment_types=("skirt",), epochs=50, batch_size=16, patience=0,
+                      style_epochs=40, baseline=False, model=ModelConfig(s2l_width=128, n_pca=30))
     idx = index_store(learn_store, "skirt", val_fraction=cfg.val_fraction, seed=cfg.seed)
     res, _ = train_local(idx, cfg)
     return res.model
