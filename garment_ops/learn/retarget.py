@@ -11,10 +11,22 @@ measures it (its distances follow the HOG distances of the sketches):
 
 The search runs in the model's normalised unit space (every garment parameter in [0, 1] by
 its declared range, so the box is [0, 1]^d_G) with L-BFGS-B (scipy), starting from the naive
-G; material and B' stay fixed. The networks run in float64 copies in eval mode, and only the
-garment part of the input carries a gradient. Each target body is its own optimisation (the
-objective is a sum of independent terms), so a body's result does not depend on the other
-bodies of the batch, and the same input gives the same output.
+G; material and B' stay fixed. An optional proximal term ``proximity * ||u_G' - u_G||^2``
+keeps G' near the naive G (default 0: the paper's objective). The objective and its gradient
+with respect to the garment part of the input only are evaluated in float64 on the networks
+in eval mode: a hand-written numpy backward pass through the linear blocks (checked against
+torch autograd, which remains the fallback for other block types). Each target body is its
+own optimisation (the objective is a sum of independent terms), so a body's result does not
+depend on the other bodies of the batch, and the same input gives the same output.
+
+What it achieves, measured (``benchmarks/bench_retarget.py``, the production skirt model of
+the 214-drape store, 6 test designs x 2 new bodies, each drape simulated with Newton): in the
+model's own space retargeting works (the style distance falls 0.40 -> 0.24 and the framed
+geometry of the predicted drape moves 35 % closer to the predicted source), but the simulated
+drapes of G' are *not* closer to the original than those of the naive G: the retargeted
+sketch was closer in HOG in 3 of 12 (proximity 0), 5 of 12 (0.3 and 1). The model's own
+error on the source (3.7 % of the sketch diagonal, framed) is larger than what the new body
+changes (2.4 %), so corrections computed through it do not survive simulation.
 
 Each G' is then checked with the pattern module (``make_sample`` on B': the pattern must be
 buildable and sewable); if it is not, the result falls back along the segment naive G -> G'
@@ -40,7 +52,8 @@ from .model import GarmentModel
 MAX_TARGETS = 1024
 """Most target bodies one call retargets to."""
 DEFAULT_MAX_ITER = 50
-"""L-BFGS-B iterations per target body (measured on skirts: the distance is within 1 % of its end value after ~30; tight tolerances run 30-60)."""
+"""L-BFGS-B iterations per target body (measured on skirts: the distance is within 1 % of its end
+value after ~30 iterations; with the tolerances below a run takes 30-60)."""
 MAX_ITER_LIMIT = 10_000
 FTOL = 1e-10
 """L-BFGS-B stops when the squared style distance falls by less than this fraction in an iteration."""
@@ -119,7 +132,8 @@ def _numbers(values: Any, specs: Sequence[dict], what: str) -> np.ndarray:
         try:
             out = np.asarray(values, np.float64)
         except (TypeError, ValueError):
-            raise ParameterError(f"{what} parameters must be a mapping of name to number or {len(specs)} numbers") from None
+            raise ParameterError(
+                f"{what} parameters must be a mapping of name to number or {len(specs)} numbers") from None
         if out.ndim != 1 or out.shape[0] != len(specs):
             raise ParameterError(f"{what} takes {len(specs)} values ({', '.join(names)}), got shape {out.shape}")
     for j, s in enumerate(specs):
@@ -128,7 +142,8 @@ def _numbers(values: Any, specs: Sequence[dict], what: str) -> np.ndarray:
             raise ParameterError(f"{what} parameter {s['name']} is {v}, must be a finite number")
         tol = 1e-9 * max(1.0, abs(hi - lo))
         if v < lo - tol or v > hi + tol:
-            raise ParameterError(f"{what} parameter {s['name']} = {v:g} is out of range [{lo:g}, {hi:g}] {s.get('unit', '')}".rstrip())
+            raise ParameterError(
+                f"{what} parameter {s['name']} = {v:g} is out of range [{lo:g}, {hi:g}] {s.get('unit', '')}".rstrip())
         out[j] = min(max(v, lo), hi)
     return out
 
@@ -280,7 +295,8 @@ def _style_of_design(model: GarmentModel, backend: str = "auto"):
         if fast is not None:
             return fast
         if backend == "numpy":
-            raise GarmentError("this model's blocks have no numpy path (LayerNorm or unknown layers): use backend torch")
+            raise GarmentError(
+                "this model's blocks have no numpy path (LayerNorm or unknown layers): use backend torch")
     return _TorchPath(model)
 
 
