@@ -231,6 +231,18 @@ def test_cli_writes_the_files(model, design, tmp_path, capsys):
                "--out", str(tmp_path / "out2")])
     text = capsys.readouterr().out
     assert rc == 0 and "retargeted to 2 bodies" in text and (tmp_path / "out2" / "drape_1.obj").exists()
+    # a pattern.json of 'garment pattern' carries its body: no --betas needed; another type's is refused
+    pj = tmp_path / "pattern.json"
+    pj.write_text(json.dumps({"garment_type": "skirt", "parameters": {k: {"value": v} for k, v in params.items()},
+                              "material": {k: {"value": v} for k, v in material.items()},
+                              "body_betas": [float(x) for x in betas]}))
+    rc = main(["retarget", "--type", "skirt", "--params", str(pj), "--to-body-seeds", "5",
+               "--model", str(tmp_path / "models"), "--out", str(tmp_path / "out3"), "--json"])
+    got = json.loads(capsys.readouterr().out)
+    assert rc == 0 and got["source"]["betas"] == pytest.approx([float(x) for x in betas])
+    assert main(["retarget", "--type", "kimono", "--params", str(pj), "--to-body-seeds", "5",
+                 "--model", str(tmp_path / "models"), "--out", str(tmp_path / "out4")]) == 2
+    assert "describes a 'skirt', not a kimono" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("argv, match", [

@@ -54,7 +54,7 @@ def load_model(garment_type: str, *, mlflow_uri: str | None = None, alias: str |
 # ---------------------------------------------------------------- reading the inputs
 
 
-def read_design(path: str) -> tuple[dict, dict, list | None]:
+def read_design(path: str, garment_type: str | None = None) -> tuple[dict, dict, list | None]:
     """(params, material, betas or None) from a JSON file: {"params": {...}, "material": {...},
     "betas": [...]} (material and betas optional), a plain {name: value} of garment
     parameters, or a pattern.json written by ``garment pattern``."""
@@ -64,6 +64,8 @@ def read_design(path: str) -> tuple[dict, dict, list | None]:
     if not isinstance(data, dict):
         raise ParameterError(f"--params: {path} must hold a JSON object, got a {type(data).__name__}")
     betas = data.get("betas", data.get("body_betas"))
+    if garment_type and data.get("garment_type") not in (None, garment_type) and ("parameters" in data or "params" in data):
+        raise ParameterError(f"--params: {path} describes a {clip(data['garment_type'])}, not a {garment_type}")
     if "parameters" in data:  # garment pattern's pattern.json
         params, material = data["parameters"], data.get("material", {})
     elif "params" in data:
@@ -191,7 +193,8 @@ def _largest_change(model, params: dict, new: dict) -> dict:
 
 
 def format_table(summary: dict) -> str:
-    lines = [f"{summary['garment_type']}: retargeted to {len(summary['targets'])} bodies in "
+    n = len(summary["targets"])
+    lines = [f"{summary['garment_type']}: retargeted to {n} {'body' if n == 1 else 'bodies'} in "
              f"{summary['seconds']:.2f} s ({summary['ms_per_target']:.0f} ms each; model {summary['model']})",
              "  #  style distance naive -> retargeted  iterations  sewable  largest change (% of its range)"]
     for r in summary["targets"]:
@@ -228,7 +231,7 @@ def add_retarget_args(p: argparse.ArgumentParser) -> None:
 
 
 def retarget_from_args(args: argparse.Namespace) -> int:
-    params, material, file_betas = read_design(args.params)
+    params, material, file_betas = read_design(args.params, args.type)
     betas = source_betas(args.betas, file_betas)
     targets = parse_bodies(args.to_betas, args.to_body_seeds)
     if args.max_iter is not None and args.max_iter < 1:
