@@ -24,9 +24,11 @@ the 214-drape store, 6 test designs x 2 new bodies, each drape simulated with Ne
 model's own space retargeting works (the style distance falls 0.40 -> 0.24 and the framed
 geometry of the predicted drape moves 35 % closer to the predicted source), but the simulated
 drapes of G' are *not* closer to the original than those of the naive G: the retargeted
-sketch was closer in HOG in 3 of 12 (proximity 0), 5 of 12 (0.3 and 1). The model's own
+sketch was closer in HOG in 3 of 12 (proximity 0), 5 of 12 (0.3 and 1); kimono 2 / 3 of 6,
+shirt 0 / 1 of 6 (proximity 0 / 1), and the fold-blind framed geometry agrees. The model's own
 error on the source (3.7 % of the sketch diagonal, framed) is larger than what the new body
-changes (2.4 %), so corrections computed through it do not survive simulation.
+changes (2.4 %), so corrections computed through it do not survive simulation; a larger
+proximity does less harm by doing less.
 
 Each G' is then checked with the pattern module (``make_sample`` on B': the pattern must be
 buildable and sewable); if it is not, the result falls back along the segment naive G -> G'
