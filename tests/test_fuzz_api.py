@@ -22,7 +22,7 @@ def test_no_generated_request_gets_a_server_error(service, tmp_path):
            "--checks", "not_a_server_error", "--max-examples", str(EXAMPLES), "--seed", "20261216",
            "--exclude-operation-id", "simulate_v1_simulate_post", "--workers", "1", "--request-timeout", "120",
            "--report", "ndjson", "--report-ndjson-path", str(report), "--warnings", "off"]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=1500)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=1500, cwd=tmp_path)  # its .schemathesis/ cache there
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-6000:]
     cases = statuses = 0
