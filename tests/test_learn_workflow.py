@@ -209,3 +209,22 @@ def test_bad_training_input_is_one_clear_line(case, learn_store, failed_store, t
               "not_a_mapping": "mapping"}[case]
     assert expect in lines[0]
     assert not (tmp_path / "runs").exists()  # nothing was started
+
+
+def test_a_read_only_store_folder_is_left_alone(tmp_path, monkeypatch):
+    """Checkpoints and the MLflow store go to ./out when the store's folder has no write
+    bits, even for root (os.access says yes to root)."""
+    from workflows import tracking as T
+
+    shared = tmp_path / "shared"
+    (shared / "data.zarr").mkdir(parents=True)
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    assert T.writable_dir_near(str(shared / "data.zarr")) == shared
+    shared.chmod(0o555)
+    try:
+        assert T.writable_dir_near(str(shared / "data.zarr")) == (work / "out").resolve()
+        assert T.resolve_uri(None, str(shared / "data.zarr")) == f"sqlite:///{(work / 'out').resolve() / 'mlflow.db'}"
+    finally:
+        shared.chmod(0o755)

@@ -26,10 +26,13 @@ def registered_name(garment_type: str) -> str:
 
 
 def writable_dir_near(url: str) -> Path:
-    """The folder next to a local store when it is writable, else ``./out`` (absolute)."""
+    """The folder next to a local store when it is writable, else ``./out`` (absolute).
+
+    A folder without any write permission bits counts as read-only even for root (for
+    whom ``os.access`` always says yes): a shared, read-only dataset stays untouched."""
     if not S.is_remote(url):
         parent = Path(S.normalise_url(url)).parent
-        if parent.is_dir() and os.access(parent, os.W_OK):
+        if parent.is_dir() and os.access(parent, os.W_OK) and parent.stat().st_mode & 0o222:
             return parent
     out = Path("out").resolve()
     out.mkdir(parents=True, exist_ok=True)
