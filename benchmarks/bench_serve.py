@@ -101,11 +101,12 @@ def load(url: str, make_request, clients: int, seconds: float) -> dict:
             "p99_ms": float(np.percentile(a, 99)), "errors": len(errors), "error_kinds": sorted(set(errors))[:5]}
 
 
-def start_service(uri: str, port: int) -> tuple[subprocess.Popen, str]:
+def start_service(uri: str, port: int, replicas: str = "1") -> tuple[subprocess.Popen, str]:
     tmp = tempfile.mkdtemp(prefix="gbench", dir="/tmp")
     env = {**os.environ, "TMPDIR": tmp, "RAY_TMPDIR": tmp, "RAY_USAGE_STATS_ENABLED": "0", "PYTHONPATH": str(REPO)}
     env.pop("RAY_ADDRESS", None)
-    proc = subprocess.Popen([sys.executable, "-m", "garment_ops.cli", "serve", "--mlflow-uri", uri, "--port", str(port)],
+    proc = subprocess.Popen([sys.executable, "-m", "garment_ops.cli", "serve", "--mlflow-uri", uri, "--port", str(port),
+                             "--replicas", replicas],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     url = f"http://127.0.0.1:{port}/"
     t0 = time.monotonic()
@@ -127,6 +128,7 @@ def main(argv=None) -> int:
     p.add_argument("--url", help="a running service")
     p.add_argument("--mlflow-uri", help="start garment serve on this registry instead")
     p.add_argument("--port", type=int, default=8011)
+    p.add_argument("--replicas", default="1", help="replicas of the service it starts (with --mlflow-uri)")
     p.add_argument("--type", default="skirt")
     p.add_argument("--store", default=str(DEFAULT_STORE), help="drapes to draw the sketch uploads from")
     p.add_argument("--clients", default="1,8", help="comma-separated client counts")
@@ -138,7 +140,7 @@ def main(argv=None) -> int:
     if not a.url:
         if not a.mlflow_uri:
             p.error("give --url of a running service or --mlflow-uri to start one")
-        proc, a.url = start_service(a.mlflow_uri, a.port)
+        proc, a.url = start_service(a.mlflow_uri, a.port, a.replicas)
     url = a.url if a.url.endswith("/") else a.url + "/"
     try:
         types = json.loads(urllib.request.urlopen(url + "v1/types", timeout=30).read())["types"][a.type]["params"]
