@@ -106,6 +106,9 @@ def test_tiny_build_all_three_types(tiny_build):
     cfg, report, _ = tiny_build
     assert report.status == "finished"
     assert report.ok + report.failed == 3 * cfg.samples_per_type
+    # a build on a Ray it did not start leaves that Ray running (its hung-task watch once
+    # rebound the flag that says "we started Ray" and shut the caller's cluster down)
+    assert ray.is_initialized() and all(n["Alive"] for n in ray.nodes())
     statuses = assert_consistent(cfg.store)
     assert set(statuses) == {"shirt", "skirt", "kimono"}
     root = S.open_root(cfg.store)
@@ -216,7 +219,9 @@ def _wait_finished(url: str, t: str, n: int, proc, timeout: float = 240.0) -> No
         except Exception:  # noqa: BLE001 - the store is being created
             pass
         time.sleep(0.3)
-    raise AssertionError("no progress")
+    proc.kill()
+    out = proc.communicate(timeout=30)[0] if proc.stdout else ""
+    raise AssertionError(f"no sample finished in {timeout:.0f} s; the build printed:\n{out[-4000:]}")
 
 
 def test_resume_after_ctrl_c_never_resimulates_and_growing_appends(ray_cluster, tmp_path):

@@ -355,7 +355,7 @@ def _run_build(config: BuildConfig, url: str, lease, *, address: str | None, tty
     todo.sort()  # interleave the types: index-major
     log.info("store %s: %s allocated before, %d finished, %d to build", url, before, already, len(todo))
 
-    started = _init_ray(address, config.workers)
+    own_ray = _init_ray(address, config.workers)  # only a Ray this build started is shut down by it
     cpus = float(ray.cluster_resources().get("CPU", 1.0))
     tracker = Tracker(resolve_mlflow_uri(config, url), config.mlflow_experiment)
     previous = dict(root.attrs).get("mlflow")
@@ -434,9 +434,9 @@ def _run_build(config: BuildConfig, url: str, lease, *, address: str | None, tty
                 last_watch = now
                 wall = time.time()
                 for ref, (t, i, submitted, cancelled) in list(inflight.items()):
-                    started = float(root[t]["started_at"][i])  # NaN, or older than this submission: queued
-                    if not cancelled and started >= submitted - 5.0 and wall - started > hard_timeout:
-                        log.warning("sample %s %d has run %.0f s (> %.0f s): cancelling it", t, i, wall - started,
+                    began = float(root[t]["started_at"][i])  # NaN, or older than this submission: queued
+                    if not cancelled and began >= submitted - 5.0 and wall - began > hard_timeout:
+                        log.warning("sample %s %d has run %.0f s (> %.0f s): cancelling it", t, i, wall - began,
                                     hard_timeout)
                         ray.cancel(ref, force=True)
                         inflight[ref] = (t, i, submitted, True)
@@ -488,7 +488,7 @@ def _run_build(config: BuildConfig, url: str, lease, *, address: str | None, tty
                 S.update_root_attrs(url, {"mlflow": {**prev, "step": tracker.step}}, config.storage_options)
                 tracker.finish(url, config.storage_options, report.to_dict(),
                                "FINISHED" if report.status == "finished" else "KILLED")
-        if started:
+        if own_ray:
             ray.shutdown()
     return report
 
