@@ -112,6 +112,12 @@ class DrapeSettings:
     equilibrium of the real material; the soft phase is only the path to it."""
     drape_frames: int = 30
     """Frames of the soft drape phase."""
+    equilibrium_frames: int = 3
+    """Frames of the equilibrium check (0: none): the end state is continued with
+    the same model and material at a quarter of the time step
+    (:data:`EQUILIBRIUM_STEP_DIVISOR`) and its displacement is reported in the
+    quality figures (``equilibrium_mean_m``, ``equilibrium_p95_m``). The returned
+    drape is the end state before the check."""
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -127,6 +133,9 @@ class DrapeSettings:
             max_frames=int(self.max_frames * 1.5),
         )
 
+
+EQUILIBRIUM_STEP_DIVISOR = 4
+"""The equilibrium check runs at dt / EQUILIBRIUM_STEP_DIVISOR."""
 
 WALL_FACTOR = 4.0
 """An attempt stops by the wall clock at WALL_FACTOR x its CPU budget + WALL_SLACK_S."""
@@ -160,6 +169,7 @@ SETTING_RANGES: dict = {
     "sew_max_frames": ("int", 0, 1_000_000, False),
     "drape_stretch": ("float?", 0.0, 1.0e6, True),
     "drape_frames": ("int", 0, 1_000_000, False),
+    "equilibrium_frames": ("int", 0, 1_000_000, False),
 }
 """Type and range of every :class:`DrapeSettings` field (a build config's ``drape``
 overrides are checked against it; a test keeps it complete)."""
@@ -511,6 +521,29 @@ class Draper:
             run(s.max_frames, static)
         q = state[0].particle_q.numpy().astype(np.float64)
         qd = state[0].particle_qd.numpy().astype(np.float64)
+        trace = []
+        t_check = time.perf_counter()
+        if s.equilibrium_frames > 0 and not exploded and not timed_out:
+            # the equilibrium check: the same model continued at a quarter of the time step
+            sub = s.substeps * EQUILIBRIUM_STEP_DIVISOR
+            h = dt / EQUILIBRIUM_STEP_DIVISOR
+            s0, s1 = state
+            for k in range(s.equilibrium_frames):
+                if isinstance(solver.collision, _BroadPhasePerFrame):
+                    solver.collision.stale = True
+                for j in range(sub):
+                    if j == 0 or s.collide_every_step:
+                        pipe.collide(s0, contacts)
+                    s0.clear_forces()
+                    solver.step(s0, s1, control, contacts, h)
+                    s0, s1 = s1, s0
+                d = np.linalg.norm(s0.particle_q.numpy().astype(np.float64) - q, axis=1)
+                if not np.all(np.isfinite(d)):
+                    trace.append([(k + 1) / s.fps, float("inf"), float("inf"), float("inf")])
+                    break
+                trace.append([(k + 1) / s.fps, float(d.mean()), float(np.percentile(d, 95)), float(d.max())])
+            state[0], state[1] = s0, s1
+        check_s = time.perf_counter() - t_check
         motion = float(np.linalg.norm(window[-1] - window[0], axis=1).max()) if len(window) > 1 else float("inf")
         # placement positions in the final topology (for the anchor / sleeve figures)
         xp = np.zeros((sewn.n_sim, 3))
@@ -522,6 +555,9 @@ class Draper:
             reason = "exploded"
         else:
             qual = _quality.measure(sample, sewn, xp, q, qd, motion, verts, faces, layout_gap, tol)
+            if trace:
+                qual.equilibrium_s, qual.equilibrium_mean_m, qual.equilibrium_p95_m, qual.equilibrium_max_m = trace[-1]
+                qual.equilibrium_trace = [t[:3] for t in trace]
             qual.seam_gap_m = max(qual.seam_gap_m, seam_gap)
             qual.seam_gaps_m = seam_gaps or qual.seam_gaps_m
             # out of budget in any phase: an unfinished state, whatever its figures say
@@ -540,6 +576,7 @@ class Draper:
             seconds=time.perf_counter() - t0,
             settings=dataclasses.asdict(s),
             raw_verts=q[sewn.weld].astype(np.float32),
+            check_seconds=check_s,
         )
 
 

@@ -193,4 +193,8 @@ def classify(qual: Quality, tol: Tolerances, settled: bool) -> str | None:
         return "self_intersection"
     if not settled or qual.mean_speed > tol.max_mean_speed or qual.window_motion_m > tol.max_window_motion_m:
         return "not_static"
+    for figure, bound in ((qual.equilibrium_mean_m, tol.max_equilibrium_mean_m),
+                          (qual.equilibrium_p95_m, tol.max_equilibrium_p95_m)):
+        if bound is not None and not figure <= bound:  # NaN (not checked) fails a gate that was asked for
+            return "not_static"
     return None

@@ -53,6 +53,12 @@ class Tolerances:
     """Largest distance from a point of the upper arm bone to the nearest sleeve vertex."""
     explode_extent_m: float = 3.0
     """A drape whose box is larger than this exploded."""
+    max_equilibrium_mean_m: float | None = None
+    """Largest mean displacement of the equilibrium check (the end state continued
+    at a quarter of the time step, :attr:`DrapeSettings.equilibrium_frames`) for a
+    static drape; None: measured and reported, not gated. The target is 0.005."""
+    max_equilibrium_p95_m: float | None = None
+    """The same for its p95; None: not gated. The target is 0.015."""
 
 
 @dataclass
@@ -94,6 +100,18 @@ class Quality:
     sleeve_offset_m: float = 0.0
     """Largest distance from a point of the upper arm bone to the nearest sleeve vertex (0: no sleeves)."""
     on_arms: bool = True
+    equilibrium_mean_m: float = math.nan
+    """Equilibrium check: mean vertex displacement, metres, when the end state is
+    continued with the same model at a quarter of the time step for
+    ``equilibrium_s`` (NaN: not run). An equilibrium of its own material stays put."""
+    equilibrium_p95_m: float = math.nan
+    """Its p95, metres."""
+    equilibrium_max_m: float = math.nan
+    """Its largest vertex displacement, metres."""
+    equilibrium_s: float = 0.0
+    """Simulated seconds of the check."""
+    equilibrium_trace: list = field(default_factory=list)
+    """[seconds, mean m, p95 m] after each frame of the check."""
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -129,6 +147,8 @@ class DrapeResult:
     history: list = field(default_factory=list)
     """One entry per attempt: settings, status, reason, frames, seconds."""
     raw_verts: np.ndarray | None = field(default=None, repr=False)
+    check_seconds: float = 0.0
+    """Wall seconds of the equilibrium check (part of ``seconds``)."""
     """(n, 3) float32 template-topology positions before the output weld
     (spring-sewn copies where the simulation left them)."""
 
@@ -149,6 +169,7 @@ class DrapeResult:
             "sim_time_s": self.sim_time_s,
             "seconds": self.seconds,
             "compile_seconds": self.compile_seconds,
+            "check_seconds": self.check_seconds,
             "attempts": self.attempts,
             "settings": self.settings,
             "history": self.history,

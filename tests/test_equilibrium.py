@@ -1,0 +1,124 @@
+"""Is a drape an equilibrium of its own material, and does the material range drape
+like fabrics? The equilibrium check every drape carries, and the Cusick drape test.
+
+Coarse meshes and a warm Draper keep this file to about a minute; the full-size
+figures come from benchmarks/bench_equilibrium.py and benchmarks/bench_cusick.py.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+pytest.importorskip("newton")
+pytest.importorskip("warp")
+
+from garment_ops.body import make_body, measure  # noqa: E402
+from garment_ops.drape import Draper, Tolerances  # noqa: E402
+from garment_ops.drape.draper import DrapeSettings  # noqa: E402
+from garment_ops.drape.quality import classify  # noqa: E402
+from garment_ops.patterns import make_sample  # noqa: E402
+from garment_ops.patterns.material import Material  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def draper():
+    return Draper()
+
+
+@pytest.fixture(scope="module")
+def body():
+    return make_body(None)
+
+
+_cache: dict = {}
+
+
+def _drape(draper, body, garment_type, **settings):
+    key = (garment_type, tuple(sorted(settings.items())))
+    if key not in _cache:
+        sample = make_sample(garment_type, measurements=measure(body), resolution="coarse")
+        s = replace(draper.settings, **settings)
+        _cache[key] = draper.drape(sample, body, settings=s, retry=False)
+    return _cache[key]
+
+
+@pytest.mark.parametrize("garment_type", ["skirt", "shirt", "kimono"])
+def test_every_drape_reports_its_equilibrium_check(draper, body, garment_type):
+    r = _drape(draper, body, garment_type)
+    assert r.ok, (r.reason, r.quality)
+    q = r.quality
+    frames = DrapeSettings().equilibrium_frames
+    assert frames > 0
+    assert q.equilibrium_s == pytest.approx(frames / DrapeSettings().fps)
+    assert len(q.equilibrium_trace) == frames
+    times = [t for t, _, _ in q.equilibrium_trace]
+    assert times == sorted(times) and times[-1] == pytest.approx(q.equilibrium_s)
+    # a real continuation: it moves the cloth a little (not zero, not flying apart)
+    assert 0.0 < q.equilibrium_mean_m <= q.equilibrium_p95_m <= q.equilibrium_max_m < 0.05, q
+    assert r.check_seconds > 0.0
+    rep = r.report()
+    assert rep["quality"]["equilibrium_mean_m"] == q.equilibrium_mean_m
+    assert rep["check_seconds"] == r.check_seconds
+
+
+def test_the_check_leaves_the_drape_as_it_was(draper, body):
+    """The check continues a copy of the end state: the drape returned is the same
+    with and without it (and without it the figures say 'not measured')."""
+    with_check = _drape(draper, body, "skirt")
+    without = _drape(draper, body, "skirt", equilibrium_frames=0)
+    assert np.array_equal(with_check.verts, without.verts)
+    assert math.isnan(without.quality.equilibrium_mean_m) and without.quality.equilibrium_trace == []
+
+
+def test_the_gate_fails_a_drape_that_still_moves(draper, body):
+    r = _drape(draper, body, "skirt")
+    q = r.quality
+    assert classify(q, Tolerances(), True) is None  # reported, not gated by default
+    tight = Tolerances(max_equilibrium_mean_m=q.equilibrium_mean_m / 2)
+    assert classify(q, tight, True) == "not_static"
+    assert classify(q, Tolerances(max_equilibrium_p95_m=q.equilibrium_p95_m / 2), True) == "not_static"
+    assert classify(q, Tolerances(max_equilibrium_mean_m=2 * q.equilibrium_mean_m,
+                                  max_equilibrium_p95_m=2 * q.equilibrium_p95_m), True) is None
+    unmeasured = _drape(draper, body, "skirt", equilibrium_frames=0).quality
+    assert classify(unmeasured, tight, True) == "not_static", "a gate asked for needs the check"
+
+
+# ---------------------------------------------------------------- the Cusick drape test
+
+
+def test_cusick_measures_flat_and_folded_shapes():
+    from garment_ops.drape.cusick import count_folds, shadow_area, specimen_mesh
+
+    xy, faces, ring = specimen_mesh(0.01)
+    flat = np.c_[xy, np.zeros(len(xy))]
+    assert shadow_area(flat, faces) == pytest.approx(np.pi * 0.15**2, rel=0.01)
+    # the same cloth folded down outside 9 cm: its shadow is the disk
+    r = np.linalg.norm(xy, axis=1)
+    hang = flat.copy()
+    out = r > 0.09
+    hang[out, :2] *= (0.09 / r[out])[:, None]
+    hang[out, 2] = -(r[out] - 0.09)
+    assert shadow_area(hang, faces) == pytest.approx(np.pi * 0.09**2, rel=0.03)
+    a = np.linspace(0, 2 * np.pi, 180, endpoint=False)
+    for lobes in (4, 6, 9):
+        assert count_folds(0.12 + 0.01 * np.cos(lobes * a + 0.3)) == lobes
+    assert count_folds(np.full(180, 0.12)) == 0
+
+
+def test_cusick_soft_and_stiff_ends_of_the_material_range_drape_apart():
+    """The two ends of the bend range on a small (12 mm) specimen with the project's
+    recipe. Measured: DC 52.6 % (1e-6 N*m) and 79.8 % (5e-5 N*m), 6 and 5 folds. Issue
+    12 asks for 40 points between the ends; the recipe gives 27 (see bench_cusick.py)."""
+    from garment_ops.drape.cusick import cusick_test
+
+    soft = cusick_test(Material(stretch=949.0, bend=1e-6, shear=95.0), edge_m=0.012)
+    stiff = cusick_test(Material(stretch=949.0, bend=5e-5, shear=95.0), edge_m=0.012)
+    for r in (soft, stiff):
+        assert r.settled and 0.0 < r.drape_coefficient < 1.0
+        assert 3 <= r.folds <= 12
+        assert r.equilibrium_p95_m < 0.015
+    assert stiff.drape_coefficient - soft.drape_coefficient >= 0.2, (soft.drape_coefficient, stiff.drape_coefficient)
