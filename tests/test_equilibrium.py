@@ -122,3 +122,19 @@ def test_cusick_soft_and_stiff_ends_of_the_material_range_drape_apart():
         assert 3 <= r.folds <= 12
         assert r.equilibrium_p95_m < 0.015
     assert stiff.drape_coefficient - soft.drape_coefficient >= 0.2, (soft.drape_coefficient, stiff.drape_coefficient)
+
+
+def test_cusick_span_of_the_material_range_with_a_longer_softer_fall():
+    """With the soft fall at 3 N/m for 60 frames (the setting that makes the full-size
+    test meet its targets: 21.6 % and 82.3 %, the same within 1.2 points at half the
+    time step), the two ends of the bend range are more than 40 points apart.
+    Measured on the 12 mm specimen: 20.4 % (9 folds) and 76.6 % (6 folds)."""
+    from garment_ops.drape.cusick import cusick_test
+
+    s = replace(DrapeSettings(), drape_stretch=3.0, drape_frames=60)
+    soft = cusick_test(Material(stretch=949.0, bend=1e-6, shear=95.0), s, edge_m=0.012)
+    stiff = cusick_test(Material(stretch=949.0, bend=5e-5, shear=95.0), s, edge_m=0.012)
+    assert soft.settled and stiff.settled
+    assert soft.drape_coefficient <= 0.30, soft.drape_coefficient
+    assert stiff.drape_coefficient - soft.drape_coefficient >= 0.40, (soft.drape_coefficient, stiff.drape_coefficient)
+    assert soft.folds >= stiff.folds >= 4, (soft.folds, stiff.folds)
