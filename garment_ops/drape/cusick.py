@@ -151,7 +151,7 @@ def cusick_test(material, settings=None, *, edge_m: float = 0.006, density: floa
     from newton.solvers import SolverStyle3D
 
     from .builder import build_model
-    from .draper import EQUILIBRIUM_STEP_DIVISOR, DrapeSettings, _BroadPhasePerFrame, _soft_material, quiet_warp
+    from .draper import EQUILIBRIUM_STEP_DIVISOR, DrapeSettings, _BroadPhasePerFrame, _soft_material, quiet_warp, step_frame
     from .kernels import hold_kernel
     from .placement import SewnMesh
     from .stiffness import style3d_stiffness
@@ -196,21 +196,16 @@ def cusick_test(material, settings=None, *, edge_m: float = 0.006, density: floa
             wp.array(x0[clamp].astype(np.float32), dtype=wp.vec3, device="cpu"))
     frames = 0
 
+    def clamp_back(st):
+        wp.launch(hold_kernel, dim=len(clamp), inputs=[held[0], held[1]],
+                  outputs=[st.particle_q, st.particle_qd], device="cpu")
+
     def run(sim, n_frames, h, sub, stop=None):
         nonlocal frames
         model, solver, pipe, contacts, state, control = sim
         s0, s1 = state
         for _ in range(n_frames):
-            if isinstance(solver.collision, _BroadPhasePerFrame):
-                solver.collision.stale = True
-            for j in range(sub):
-                if j == 0 or s.collide_every_step:
-                    pipe.collide(s0, contacts)
-                s0.clear_forces()
-                solver.step(s0, s1, control, contacts, h)
-                s0, s1 = s1, s0
-                wp.launch(hold_kernel, dim=len(clamp), inputs=[held[0], held[1]],
-                          outputs=[s0.particle_q, s0.particle_qd], device="cpu")
+            s0, s1 = step_frame(solver, pipe, contacts, control, s0, s1, h, sub, s.collide_every_step, clamp_back)
             frames += 1
             q = s0.particle_q.numpy().astype(np.float64)
             if not np.all(np.isfinite(q)):

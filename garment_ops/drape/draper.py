@@ -529,14 +529,7 @@ class Draper:
             h = dt / EQUILIBRIUM_STEP_DIVISOR
             s0, s1 = state
             for k in range(s.equilibrium_frames):
-                if isinstance(solver.collision, _BroadPhasePerFrame):
-                    solver.collision.stale = True
-                for j in range(sub):
-                    if j == 0 or s.collide_every_step:
-                        pipe.collide(s0, contacts)
-                    s0.clear_forces()
-                    solver.step(s0, s1, control, contacts, h)
-                    s0, s1 = s1, s0
+                s0, s1 = step_frame(solver, pipe, contacts, control, s0, s1, h, sub, s.collide_every_step)
                 d = np.linalg.norm(s0.particle_q.numpy().astype(np.float64) - q, axis=1)
                 if not np.all(np.isfinite(d)):
                     trace.append([(k + 1) / s.fps, float("inf"), float("inf"), float("inf")])
@@ -578,6 +571,24 @@ class Draper:
             raw_verts=q[sewn.weld].astype(np.float32),
             check_seconds=check_s,
         )
+
+
+def step_frame(solver, pipe, contacts, control, s0, s1, dt: float, substeps: int, collide_every_step: bool,
+               after_step=None):
+    """One frame of ``substeps`` solver steps of ``dt`` seconds from state ``s0``
+    (body collision before the first or every step, the self-collision broad phase
+    once); ``after_step(state)`` runs after each step. Returns the (current, spare) states."""
+    if isinstance(solver.collision, _BroadPhasePerFrame):
+        solver.collision.stale = True
+    for j in range(substeps):
+        if j == 0 or collide_every_step:
+            pipe.collide(s0, contacts)
+        s0.clear_forces()
+        solver.step(s0, s1, control, contacts, dt)
+        s0, s1 = s1, s0
+        if after_step is not None:
+            after_step(s0)
+    return s0, s1
 
 
 class _BroadPhasePerFrame:
