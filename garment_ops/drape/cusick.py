@@ -151,7 +151,8 @@ def cusick_test(material, settings=None, *, edge_m: float = 0.006, density: floa
     from newton.solvers import SolverStyle3D
 
     from .builder import build_model
-    from .draper import EQUILIBRIUM_STEP_DIVISOR, DrapeSettings, _BroadPhasePerFrame, _soft_material, quiet_warp, step_frame
+    from .draper import (EQUILIBRIUM_STEP_DIVISOR, DrapeSettings, SettleRule, _BroadPhasePerFrame, _soft_material, quiet_warp,
+                         step_frame)
     from .kernels import hold_kernel
     from .placement import SewnMesh
     from .stiffness import style3d_stiffness
@@ -215,30 +216,12 @@ def cusick_test(material, settings=None, *, edge_m: float = 0.006, density: floa
         state[0], state[1] = s0, s1
         return state[0].particle_q.numpy().astype(np.float64)
 
-    def static_rule(x_start):
-        """A stop function for ``run``: the settle rule of DrapeSettings (its .settled says whether it fired)."""
-        window, start = [x_start], frames
-
-        def stop(q, st):
-            window.append(q)
-            if len(window) > s.settle_window + 1:
-                window.pop(0)
-            if frames - start >= s.min_frames and len(window) == s.settle_window + 1:
-                motion = float(np.linalg.norm(window[-1] - window[0], axis=1).max())
-                if np.linalg.norm(st.particle_qd.numpy(), axis=1).mean() < s.settle_mean_speed and motion < s.settle_motion_m:
-                    stop.settled = True
-                    return True
-            return False
-
-        stop.settled = False
-        return stop
-
     x = x0
     soft = _soft_material(material, s.drape_stretch)
     if soft is not None and s.drape_frames > 0:
         x = run(build(x, soft), s.drape_frames, dt, s.substeps)
     sim = build(x, material)
-    rule = static_rule(x)
+    rule = SettleRule(s, x)
     x = run(sim, s.max_frames, dt, s.substeps, rule)
     settled = rule.settled
     eq_mean = eq_p95 = float("nan")

@@ -411,7 +411,7 @@ class Draper:
         springs = self._springs(model, sewn, s, dt, x0)
         held = None  # (ids, positions): vertices put back after every step (soft phase)
         frames = 0
-        exploded = timed_out = settled = False
+        exploded = timed_out = False
         seam_gap = 0.0
 
         def run(n_frames, stop):
@@ -502,23 +502,10 @@ class Draper:
                     return fail_build(exc)
 
         # phase 3: settle with the real material until static (low speed and the shape stopped changing)
-        window: list = [state[0].particle_q.numpy().astype(np.float64)]
-        start = frames
-
-        def static(q, st):
-            nonlocal settled
-            window.append(q)
-            if len(window) > s.settle_window + 1:
-                window.pop(0)
-            if frames - start >= s.min_frames and len(window) == s.settle_window + 1:
-                motion = float(np.linalg.norm(window[-1] - window[0], axis=1).max())
-                if np.linalg.norm(st.particle_qd.numpy(), axis=1).mean() < s.settle_mean_speed and motion < s.settle_motion_m:
-                    settled = True
-                    return True
-            return False
-
+        static = SettleRule(s, state[0].particle_q.numpy().astype(np.float64))
         if not exploded and not timed_out:
             run(s.max_frames, static)
+        settled = static.settled
         q = state[0].particle_q.numpy().astype(np.float64)
         qd = state[0].particle_qd.numpy().astype(np.float64)
         trace = []
@@ -537,7 +524,7 @@ class Draper:
                 trace.append([(k + 1) / s.fps, float(d.mean()), float(np.percentile(d, 95)), float(d.max())])
             state[0], state[1] = s0, s1
         check_s = time.perf_counter() - t_check
-        motion = float(np.linalg.norm(window[-1] - window[0], axis=1).max()) if len(window) > 1 else float("inf")
+        motion = static.motion
         # placement positions in the final topology (for the anchor / sleeve figures)
         xp = np.zeros((sewn.n_sim, 3))
         np.add.at(xp, sewn.weld, place_template)
@@ -571,6 +558,37 @@ class Draper:
             raw_verts=q[sewn.weld].astype(np.float32),
             check_seconds=check_s,
         )
+
+
+class SettleRule:
+    """The static rule of a settle phase, as a stop function called once per frame
+    with (positions (n, 3) metres, state): static when, after ``min_frames``, the
+    mean speed is below ``settle_mean_speed`` and no vertex moved more than
+    ``settle_motion_m`` over the last ``settle_window`` frames. ``settled`` says
+    whether it fired; ``motion`` is the largest displacement over the window so far."""
+
+    def __init__(self, s: DrapeSettings, x_start: np.ndarray):
+        self.s = s
+        self.window = [x_start]
+        self.frames = 0
+        self.settled = False
+
+    @property
+    def motion(self) -> float:
+        if len(self.window) < 2:
+            return float("inf")
+        return float(np.linalg.norm(self.window[-1] - self.window[0], axis=1).max())
+
+    def __call__(self, q: np.ndarray, st) -> bool:
+        s = self.s
+        self.frames += 1
+        self.window.append(q)
+        if len(self.window) > s.settle_window + 1:
+            self.window.pop(0)
+        if self.frames >= s.min_frames and len(self.window) == s.settle_window + 1:
+            if np.linalg.norm(st.particle_qd.numpy(), axis=1).mean() < s.settle_mean_speed and self.motion < s.settle_motion_m:
+                self.settled = True
+        return self.settled
 
 
 def step_frame(solver, pipe, contacts, control, s0, s1, dt: float, substeps: int, collide_every_step: bool,
