@@ -30,7 +30,10 @@ def _parse_set(items: list[str]) -> dict:
     for it in items:
         k, _, v = it.partition("=")
         kind = SETTING_RANGES.get(k, ("float",))[0]
-        out[k] = (v.lower() in ("1", "true", "yes")) if kind == "bool" else int(v) if kind == "int" else float(v)
+        if kind == "float?" and v.lower() == "none":
+            out[k] = None
+        else:
+            out[k] = (v.lower() in ("1", "true", "yes")) if kind == "bool" else int(v) if kind == "int" else float(v)
     return out
 
 

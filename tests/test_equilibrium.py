@@ -138,3 +138,34 @@ def test_cusick_span_of_the_material_range_with_a_longer_softer_fall():
     assert soft.drape_coefficient <= 0.30, soft.drape_coefficient
     assert stiff.drape_coefficient - soft.drape_coefficient >= 0.40, (soft.drape_coefficient, stiff.drape_coefficient)
     assert soft.folds >= stiff.folds >= 4, (soft.folds, stiff.folds)
+
+
+def test_soft_stiffness_rule_scales_with_the_hang():
+    """The drape_strain rule gives rho * g * L / strain, L the farthest a vertex is
+    from a support: ~4.4 N/m for a Cusick specimen's 6 cm overhang at 2 %, ten
+    times that for a 60 cm hang; a fixed drape_stretch wins; neither: no soft phase."""
+    from garment_ops.drape.cusick import DISK_RADIUS_M, specimen_mesh
+    from garment_ops.drape.draper import soft_stretch
+    from garment_ops.drape.stiffness import DENSITY
+
+    xy, _faces, _ring = specimen_mesh(0.006)
+    x = np.c_[xy, np.zeros(len(xy))]
+    clamp = np.flatnonzero(np.linalg.norm(xy, axis=1) <= DISK_RADIUS_M + 1e-9)
+    rule = DrapeSettings(drape_stretch=None, drape_strain=0.02)
+    k = soft_stretch(rule, x, clamp)
+    assert k == pytest.approx(DENSITY * 9.81 * 0.06 / 0.02, rel=0.02)
+    assert soft_stretch(rule, 10.0 * x, clamp) == pytest.approx(10.0 * k, rel=0.02)
+    assert soft_stretch(replace(rule, drape_stretch=7.0), x, clamp) == 7.0
+    assert soft_stretch(replace(rule, drape_strain=None), x, clamp) is None
+    assert DrapeSettings().drape_stretch == 10.0  # the recipe's fixed soft stiffness
+
+
+def test_the_measured_alternatives_run_as_a_drape(draper, body):
+    """The alternatives bench_equilibrium.py measured (issue 12) stay runnable: the
+    soft stiffness from the strain rule, supports held into the real material,
+    and a free relax phase at an intermediate stiffness, all in one drape."""
+    s = dict(drape_stretch=None, drape_strain=0.02, drape_hold_frames=3, relax_stretch=100.0, relax_frames=6)
+    r = _drape(draper, body, "skirt", **s)
+    assert r.ok, (r.reason, r.quality)
+    assert r.frames > DrapeSettings().drape_frames + 3 + 1
+    assert r.quality.equilibrium_p95_m < 0.015

@@ -11,8 +11,9 @@ folds.
 The specimen is simulated with the same pieces and phases as a garment
 (:mod:`garment_ops.drape.draper`): Style3D with the project's material mapping
 (:func:`~garment_ops.drape.stiffness.style3d_stiffness`), the soft drape phase
-at :attr:`DrapeSettings.drape_stretch` for ``drape_frames`` frames, then the
-real material until the static rule, then the equilibrium check. The disk
+at the stiffness of the recipe's rule (:func:`~garment_ops.drape.draper.soft_stretch`:
+~4.4 N/m for the 6 cm overhang) for ``drape_frames`` frames, then the real
+material until the static rule, then the equilibrium check. The disk
 region is held throughout (the clamp), the disk itself is a collision body.
 """
 
@@ -152,7 +153,7 @@ def cusick_test(material, settings=None, *, edge_m: float = 0.006, density: floa
 
     from .builder import build_model
     from .draper import (EQUILIBRIUM_STEP_DIVISOR, DrapeSettings, SettleRule, _BroadPhasePerFrame, _soft_material, quiet_warp,
-                         step_frame)
+                         soft_stretch, step_frame)
     from .kernels import hold_kernel
     from .placement import SewnMesh
     from .stiffness import style3d_stiffness
@@ -217,9 +218,12 @@ def cusick_test(material, settings=None, *, edge_m: float = 0.006, density: floa
         return state[0].particle_q.numpy().astype(np.float64)
 
     x = x0
-    soft = _soft_material(material, s.drape_stretch)
+    soft = _soft_material(material, soft_stretch(s, x0, clamp, density))
     if soft is not None and s.drape_frames > 0:
         x = run(build(x, soft), s.drape_frames, dt, s.substeps)
+    relax = _soft_material(material, s.relax_stretch)
+    if relax is not None and s.relax_frames > 0:
+        x = run(build(x, relax), s.relax_frames, dt, s.substeps, SettleRule(s, x))
     sim = build(x, material)
     rule = SettleRule(s, x)
     x = run(sim, s.max_frames, dt, s.substeps, rule)

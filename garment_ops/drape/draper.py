@@ -97,7 +97,8 @@ class DrapeSettings:
     sew_max_frames: int = 40
     """... or after this many frames."""
     drape_stretch: float | None = 10.0
-    """Stretch stiffness of the soft drape phase, N/m (None: no such phase).
+    """Stretch stiffness of the soft drape phase, N/m (None: the
+    :attr:`drape_strain` rule, or no such phase when that is None too).
 
     Style3D's fixed system matrix holds slack cloth in its placed shape: it
     resists out-of-plane motion as if it were stretching, by a factor that
@@ -110,8 +111,39 @@ class DrapeSettings:
     (:func:`~garment_ops.drape.placement.support_vertices`), then settles
     with the real material, unpinned, until static. The end state is an
     equilibrium of the real material; the soft phase is only the path to it."""
+    drape_strain: float | None = None
+    """With :attr:`drape_stretch` None: the soft stiffness is
+    ``rho * g * L / drape_strain`` N/m (:func:`soft_stretch`), ``L`` the farthest
+    any vertex is from a support, so the cloth hangs at most about this strain
+    under its own weight whatever its size and mesh. Cloth hung too soft comes
+    out stretched and must contract under the real material, which Style3D does
+    slowly out of plane; too stiff, it does not fall. Measured (issue 12, default
+    resolution, 0.5 s quarter-step continuation, mean / p95): 0.02 gives ~50 N/m
+    on a default skirt (seed 0: 4.4 / 10.6 mm against 13.4 / 29.2 at 10 N/m)
+    and ~4.4 N/m on a Cusick specimen's 6 cm overhang, but left other skirts,
+    shirts and kimonos further from equilibrium than 10 N/m (kimono seed 1:
+    11.9 / 15.1 against 4.9 / 9.9 mm), so it is not the default."""
     drape_frames: int = 30
     """Frames of the soft drape phase."""
+    drape_hold_frames: int = 0
+    """Frames of the real material with the supports still held, between the soft
+    phase and the release: soft cloth that hung stretched contracts while its
+    supports cannot slide. Measured (default skirt, seed 0, 0.5 s quarter-step
+    continuation, mean / p95): 6 frames after a 60-frame fall at 10 N/m 7.4 /
+    18.7 mm (13.4 / 29.2 for today's recipe), after one at 30 N/m 7.9 / 16.5
+    (5.5 / 12.9 without), so it is off by default."""
+    relax_stretch: float | None = None
+    """Stretch stiffness of a relax phase between the soft fall and the real
+    material, N/m (None: no such phase): the cloth, free, settles at this
+    stiffness (stretch and shear scaled as in the soft phase) for up to
+    :attr:`relax_frames` frames or until static. Style3D's matrix slows the
+    out-of-plane creep towards equilibrium in proportion to the membrane
+    stiffness, while the last few per cent of in-plane contraction left for the
+    real material is what its matrix handles well. Measured (default skirt,
+    seed 0, as :attr:`drape_hold_frames`): 100 N/m for up to 40 frames 9.2 /
+    22.9 mm, so it is off by default."""
+    relax_frames: int = 0
+    """Most frames of the relax phase."""
     equilibrium_frames: int = 3
     """Frames of the equilibrium check (0: none): the end state is continued with
     the same model and material at a quarter of the time step
@@ -167,8 +199,12 @@ SETTING_RANGES: dict = {
     "sew_speed": ("float", 0.0, 100.0, True),
     "sew_close_m": ("float", 0.0, 1.0, True),
     "sew_max_frames": ("int", 0, 1_000_000, False),
+    "drape_strain": ("float?", 0.0, 1.0, True),
     "drape_stretch": ("float?", 0.0, 1.0e6, True),
     "drape_frames": ("int", 0, 1_000_000, False),
+    "drape_hold_frames": ("int", 0, 1_000_000, False),
+    "relax_stretch": ("float?", 0.0, 1.0e6, True),
+    "relax_frames": ("int", 0, 1_000_000, False),
     "equilibrium_frames": ("int", 0, 1_000_000, False),
 }
 """Type and range of every :class:`DrapeSettings` field (a build config's ``drape``
@@ -479,10 +515,12 @@ class Draper:
                 springs = None
 
         # phase 2: fall as soft cloth hanging from its supports (see DrapeSettings.drape_stretch)
-        soft = _soft_material(sample.material, s.drape_stretch)
-        if soft is not None and s.drape_frames > 0 and not exploded and not timed_out:
+        soft = None
+        if s.drape_frames > 0 and not exploded and not timed_out:
             x_now = state[0].particle_q.numpy().astype(np.float64)
             pins = np.flatnonzero(support_vertices(sample, sewn))
+            soft = _soft_material(sample.material, soft_stretch(s, x_now, pins))
+        if soft is not None:
             try:
                 model, solver, pipe, contacts, state, control = self._build(sewn, x_now, cv, cf, soft, s)
             except (ValueError, RuntimeError, IndexError) as exc:
@@ -493,7 +531,25 @@ class Draper:
                 held = (wp.array(pins.astype(np.int32), dtype=int, device="cpu"),
                         wp.array(x_now[pins].astype(np.float32), dtype=wp.vec3, device="cpu"))
             run(s.drape_frames, lambda q, st: False)
+            if not exploded and not timed_out:
+                x_now = state[0].particle_q.numpy().astype(np.float64)
+                try:
+                    model, solver, pipe, contacts, state, control = self._build(sewn, x_now, cv, cf, sample.material, s)
+                except (ValueError, RuntimeError, IndexError) as exc:
+                    return fail_build(exc)
+                if held is not None and s.drape_hold_frames > 0:
+                    run(s.drape_hold_frames, lambda q, st: False)
             held = None
+
+        # phase 2b: relax, free, at an intermediate stiffness (see DrapeSettings.relax_stretch)
+        relax = _soft_material(sample.material, s.relax_stretch)
+        if relax is not None and s.relax_frames > 0 and not exploded and not timed_out:
+            x_now = state[0].particle_q.numpy().astype(np.float64)
+            try:
+                model, solver, pipe, contacts, state, control = self._build(sewn, x_now, cv, cf, relax, s)
+            except (ValueError, RuntimeError, IndexError) as exc:
+                return fail_build(exc)
+            run(s.relax_frames, SettleRule(s, x_now))
             if not exploded and not timed_out:
                 x_now = state[0].particle_q.numpy().astype(np.float64)
                 try:
@@ -627,6 +683,27 @@ class _BroadPhasePerFrame:
         if self.stale:
             self._inner.frame_begin(particle_q, particle_qd, dt)
             self.stale = False
+
+
+def soft_stretch(s: DrapeSettings, x: np.ndarray, pins: np.ndarray, density: float | None = None) -> float | None:
+    """Stretch stiffness of the soft drape phase, N/m: ``s.drape_stretch`` when
+    set, else ``rho * g * L / s.drape_strain`` with ``rho`` the areal density
+    ``density`` kg/m^2 (default the mapping's), ``L`` the largest distance,
+    metres, of a vertex of ``x`` (n, 3, z up) from the nearest support ``pins``
+    (indices; none: from the highest vertex). None when neither is set."""
+    if s.drape_stretch is not None:
+        return float(s.drape_stretch)
+    if s.drape_strain is None:
+        return None
+    from scipy.spatial import cKDTree
+
+    from .stiffness import DENSITY
+
+    x = np.asarray(x, np.float64)
+    anchors = x[pins] if len(pins) else x[[int(np.argmax(x[:, 2]))]]
+    hang = float(cKDTree(anchors).query(x)[0].max())
+    rho = DENSITY if density is None else float(density)
+    return rho * 9.81 * max(hang, 0.01) / float(s.drape_strain)
 
 
 def _soft_material(material, stretch: float | None):
