@@ -198,3 +198,33 @@ def classify(qual: Quality, tol: Tolerances, settled: bool) -> str | None:
         if bound is not None and not figure <= bound:  # NaN (not checked) fails a gate that was asked for
             return "not_static"
     return None
+
+
+def hem_profile(verts: np.ndarray, resolution: str = "default", bins: int = 72) -> np.ndarray:
+    """Radius (bins,) metres of a skirt's hem around the vertical axis through
+    the waistband centre, by angle: the hem vertices (the panels' ``hem`` edges
+    in the template) binned by azimuth, the outermost one per bin."""
+    from garment_ops.patterns import template
+
+    tpl = template("skirt", resolution)
+    hem = np.concatenate([tpl.edge_ids(p, "hem") for p in ("skirt_front", "skirt_back")])
+    band = np.concatenate([tpl.edge_ids(p, "band_top") for p in ("band_front", "band_back")])
+    c = verts[band, :2].mean(axis=0)
+    d = verts[hem, :2] - c
+    theta = np.arctan2(d[:, 1], d[:, 0])
+    r = np.linalg.norm(d, axis=1)
+    k = np.minimum(((theta + np.pi) / (2 * np.pi) * bins).astype(int), bins - 1)
+    prof = np.full(bins, np.nan)
+    np.fmax.at(prof, k, r)
+    ok = np.isfinite(prof)
+    idx = np.arange(bins)
+    return np.interp(idx, idx[ok], prof[ok], period=bins)
+
+
+def fold_count(profile: np.ndarray, window: int = 13) -> int:
+    """Folds round the hem: upward crossings of the radius through its moving
+    average (a fold is one outward and one inward swing)."""
+    pad = window // 2
+    smooth = np.convolve(np.r_[profile[-pad:], profile, profile[:pad]], np.ones(window) / window, "valid")
+    dev = profile - smooth
+    return int(np.sum((np.roll(dev, 1) < 0) & (dev >= 0)))
