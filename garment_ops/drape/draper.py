@@ -55,12 +55,18 @@ class DrapeSettings:
     launches: 5 instead of 10 made default skirts ~27 % faster, all still ok,
     the end shapes 1 cm apart on average (the time step changes them as much)."""
     min_frames: int = 12
-    max_frames: int = 120
+    max_frames: int = 240
     settle_window: int = 6
     """Frames over which the shape must have stopped changing."""
-    settle_mean_speed: float = 0.02
-    """m/s."""
-    settle_motion_m: float = 0.004
+    settle_mean_speed: float = 0.005
+    """m/s. Slack cloth near equilibrium creeps at a steady speed under Style3D's
+    fixed matrix (a default skirt at 0.16 mm per frame, ~1 cm/s), so a loose rule
+    stops it early: with 0.02 m/s and 4 mm the 0.5 s quarter-step continuation
+    (benchmarks/bench_equilibrium.py) moved default drapes 6.0 / 12.4 mm (skirts,
+    median mean / p95; seed 0 13.4 / 29.2), 4.9 / 11.5 (shirts), 4.9 / 9.9
+    (kimonos); with 0.005 m/s and 2 mm 4.7 / 10.1 (seed 0 5.2 / 16.5), 2.8 /
+    8.1 and 3.8 / 6.3, for about 40 % more frames (issue 12)."""
+    settle_motion_m: float = 0.002
     """Largest vertex displacement over the settle window, metres."""
     budget_s: float = 90.0
     """Budget of one attempt in CPU seconds of the simulating process (so a busy
