@@ -111,33 +111,22 @@ def test_cusick_measures_flat_and_folded_shapes():
 
 def test_cusick_soft_and_stiff_ends_of_the_material_range_drape_apart():
     """The two ends of the bend range on a small (12 mm) specimen with the project's
-    recipe. Measured: DC 52.6 % (1e-6 N*m) and 79.8 % (5e-5 N*m), 6 and 5 folds. Issue
-    12 asks for 40 points between the ends; the recipe gives 27 (see bench_cusick.py)."""
+    recipe drape like chiffon and like a stiff fabric: issue 12 asks for at least 40
+    points between them. Measured: DC 23.3 % (1e-6 N*m, 8 folds) and 73.6 % (5e-5
+    N*m, 6 folds); the full-size test (bench_cusick.py) 22.1 % and 81.8 %. With the
+    old recipe (a fixed 10 N/m soft fall for 30 frames) the ends were 52.6 % and
+    79.8 %."""
     from garment_ops.drape.cusick import cusick_test
 
     soft = cusick_test(Material(stretch=949.0, bend=1e-6, shear=95.0), edge_m=0.012)
     stiff = cusick_test(Material(stretch=949.0, bend=5e-5, shear=95.0), edge_m=0.012)
     for r in (soft, stiff):
         assert r.settled and 0.0 < r.drape_coefficient < 1.0
-        assert 3 <= r.folds <= 12
+        assert 4 <= r.folds <= 10, r.folds
         assert r.equilibrium_p95_m < 0.015
-    assert stiff.drape_coefficient - soft.drape_coefficient >= 0.2, (soft.drape_coefficient, stiff.drape_coefficient)
-
-
-def test_cusick_span_of_the_material_range_with_a_longer_softer_fall():
-    """With the soft fall at 3 N/m for 60 frames (the setting that makes the full-size
-    test meet its targets: 21.6 % and 82.3 %, the same within 1.2 points at half the
-    time step), the two ends of the bend range are more than 40 points apart.
-    Measured on the 12 mm specimen: 20.4 % (9 folds) and 76.6 % (6 folds)."""
-    from garment_ops.drape.cusick import cusick_test
-
-    s = replace(DrapeSettings(), drape_stretch=3.0, drape_frames=60)
-    soft = cusick_test(Material(stretch=949.0, bend=1e-6, shear=95.0), s, edge_m=0.012)
-    stiff = cusick_test(Material(stretch=949.0, bend=5e-5, shear=95.0), s, edge_m=0.012)
-    assert soft.settled and stiff.settled
     assert soft.drape_coefficient <= 0.30, soft.drape_coefficient
     assert stiff.drape_coefficient - soft.drape_coefficient >= 0.40, (soft.drape_coefficient, stiff.drape_coefficient)
-    assert soft.folds >= stiff.folds >= 4, (soft.folds, stiff.folds)
+    assert soft.folds >= stiff.folds, (soft.folds, stiff.folds)
 
 
 def test_soft_stiffness_rule_scales_with_the_hang():
@@ -157,14 +146,15 @@ def test_soft_stiffness_rule_scales_with_the_hang():
     assert soft_stretch(rule, 10.0 * x, clamp) == pytest.approx(10.0 * k, rel=0.02)
     assert soft_stretch(replace(rule, drape_stretch=7.0), x, clamp) == 7.0
     assert soft_stretch(replace(rule, drape_strain=None), x, clamp) is None
-    assert DrapeSettings().drape_stretch == 10.0  # the recipe's fixed soft stiffness
+    recipe = DrapeSettings()  # the recipe uses the rule
+    assert recipe.drape_stretch is None and soft_stretch(recipe, x, clamp) == pytest.approx(k)
 
 
 def test_the_measured_alternatives_run_as_a_drape(draper, body):
-    """The alternatives bench_equilibrium.py measured (issue 12) stay runnable: the
-    soft stiffness from the strain rule, supports held into the real material,
-    and a free relax phase at an intermediate stiffness, all in one drape."""
-    s = dict(drape_stretch=None, drape_strain=0.02, drape_hold_frames=3, relax_stretch=100.0, relax_frames=6)
+    """The alternatives bench_equilibrium.py measured (issue 12) stay runnable:
+    supports held into the real material and a free relax phase at an
+    intermediate stiffness, both in one drape."""
+    s = dict(drape_hold_frames=3, relax_stretch=100.0, relax_frames=6)
     r = _drape(draper, body, "skirt", **s)
     assert r.ok, (r.reason, r.quality)
     assert r.frames > DrapeSettings().drape_frames + 3 + 1

@@ -102,9 +102,14 @@ class DrapeSettings:
     """Sewing ends (and the seams are welded) when every spring-sewn gap is below this..."""
     sew_max_frames: int = 40
     """... or after this many frames."""
-    drape_stretch: float | None = 10.0
-    """Stretch stiffness of the soft drape phase, N/m (None: the
-    :attr:`drape_strain` rule, or no such phase when that is None too).
+    drape_stretch: float | None = None
+    """A fixed stretch stiffness of the soft drape phase, N/m, instead of the
+    :attr:`drape_strain` rule (None: the rule). Until issue 12 the recipe was a
+    fixed 10 N/m for 30 frames: a default skirt hung ~9 % long under it and a
+    Cusick specimen of chiffon-like cloth draped like a stiff woven (DC 62 %)."""
+    drape_strain: float | None = 0.02
+    """Strain the soft drape phase lets the cloth hang at under its own weight
+    (None, with :attr:`drape_stretch` None too: no soft phase).
 
     Style3D's fixed system matrix holds slack cloth in its placed shape: it
     resists out-of-plane motion as if it were stretching, by a factor that
@@ -112,25 +117,24 @@ class DrapeSettings:
     folds to fall stays a rigid cone (a hanging 1 m trapezoid of 950 N/m cloth
     did not move in 2 s at 300 Hz and drooped 4 cm at 2400 Hz). So the cloth
     first falls for :attr:`drape_frames` frames with its stretch and shear
-    scaled down to this stiffness (bend unchanged: the folds form under the
-    real bending rigidity) while the vertices it hangs from are held
+    scaled down (bend unchanged: the folds form under the real bending
+    rigidity) while the vertices it hangs from are held
     (:func:`~garment_ops.drape.placement.support_vertices`), then settles
     with the real material, unpinned, until static. The end state is an
-    equilibrium of the real material; the soft phase is only the path to it."""
-    drape_strain: float | None = None
-    """With :attr:`drape_stretch` None: the soft stiffness is
-    ``rho * g * L / drape_strain`` N/m (:func:`soft_stretch`), ``L`` the farthest
-    any vertex is from a support, so the cloth hangs at most about this strain
-    under its own weight whatever its size and mesh. Cloth hung too soft comes
-    out stretched and must contract under the real material, which Style3D does
-    slowly out of plane; too stiff, it does not fall. Measured (issue 12, default
-    resolution, 0.5 s quarter-step continuation, mean / p95): 0.02 gives ~50 N/m
-    on a default skirt (seed 0: 4.4 / 10.6 mm against 13.4 / 29.2 at 10 N/m)
-    and ~4.4 N/m on a Cusick specimen's 6 cm overhang, but left other skirts,
-    shirts and kimonos further from equilibrium than 10 N/m (kimono seed 1:
-    11.9 / 15.1 against 4.9 / 9.9 mm), so it is not the default."""
-    drape_frames: int = 30
-    """Frames of the soft drape phase."""
+    equilibrium of the real material; the soft phase is only the path to it.
+
+    The soft stiffness is ``rho * g * L / drape_strain`` N/m (:func:`soft_stretch`),
+    ``L`` the farthest any vertex is from a support, so the cloth hangs about
+    this strain long whatever its size and mesh: 34-57 N/m on default garments,
+    4.4 N/m on a Cusick specimen's 6 cm overhang. Cloth hung too soft comes out
+    stretched and must contract under the real material, which Style3D does
+    slowly out of plane; too stiff, it does not fall. Measured (issue 12): the
+    Cusick test then gives DC 22 % (chiffon-like bend) to 82 % (denim-like),
+    6-9 folds, within 1.1 points at half the time step at both ends; default
+    drapes continued 0.5 s at a quarter step move 4.2 / 10.6 mm (skirts, median
+    mean / p95), 4.3 / 8.1 (shirts), 2.3 / 5.4 (kimonos)."""
+    drape_frames: int = 60
+    """Frames of the soft drape phase (1 s at the default 60 frames per second)."""
     drape_hold_frames: int = 0
     """Frames of the real material with the supports still held, between the soft
     phase and the release: soft cloth that hung stretched contracts while its
