@@ -24,6 +24,11 @@ from garment_ops.patterns import make_sample  # noqa: E402
 from garment_ops.patterns.material import Material  # noqa: E402
 
 
+FIDELITY = DrapeSettings(drape_stretch=None, drape_strain=0.02, drape_frames=60, settle_mean_speed=0.005,
+                         settle_motion_m=0.002, max_frames=240)
+"""The recipe issue 12 measured to meet its targets (README, drape fidelity)."""
+
+
 @pytest.fixture(scope="module")
 def draper():
     return Draper()
@@ -111,15 +116,17 @@ def test_cusick_measures_flat_and_folded_shapes():
 
 def test_cusick_soft_and_stiff_ends_of_the_material_range_drape_apart():
     """The two ends of the bend range on a small (12 mm) specimen with the project's
-    recipe drape like chiffon and like a stiff fabric: issue 12 asks for at least 40
+    fidelity recipe (the 2 % strain rule, 60 frames, the stricter static rule; not yet
+    the default) drape like chiffon and like a stiff fabric: issue 12 asks for at least 40
     points between them. Measured: DC 23.3 % (1e-6 N*m, 8 folds) and 73.6 % (5e-5
     N*m, 6 folds); the full-size test (bench_cusick.py) 22.1 % and 81.8 %. With the
-    old recipe (a fixed 10 N/m soft fall for 30 frames) the ends were 52.6 % and
+    default recipe (a fixed 10 N/m soft fall for 30 frames) the ends were 52.6 % and
     79.8 %."""
     from garment_ops.drape.cusick import cusick_test
 
-    soft = cusick_test(Material(stretch=949.0, bend=1e-6, shear=95.0), edge_m=0.012)
-    stiff = cusick_test(Material(stretch=949.0, bend=5e-5, shear=95.0), edge_m=0.012)
+    s = FIDELITY
+    soft = cusick_test(Material(stretch=949.0, bend=1e-6, shear=95.0), s, edge_m=0.012)
+    stiff = cusick_test(Material(stretch=949.0, bend=5e-5, shear=95.0), s, edge_m=0.012)
     for r in (soft, stiff):
         assert r.settled and 0.0 < r.drape_coefficient < 1.0
         assert 4 <= r.folds <= 10, r.folds
@@ -146,8 +153,7 @@ def test_soft_stiffness_rule_scales_with_the_hang():
     assert soft_stretch(rule, 10.0 * x, clamp) == pytest.approx(10.0 * k, rel=0.02)
     assert soft_stretch(replace(rule, drape_stretch=7.0), x, clamp) == 7.0
     assert soft_stretch(replace(rule, drape_strain=None), x, clamp) is None
-    recipe = DrapeSettings()  # the recipe uses the rule
-    assert recipe.drape_stretch is None and soft_stretch(recipe, x, clamp) == pytest.approx(k)
+    assert soft_stretch(FIDELITY, x, clamp) == pytest.approx(k)
 
 
 def test_the_measured_alternatives_run_as_a_drape(draper, body):

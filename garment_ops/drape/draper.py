@@ -55,18 +55,19 @@ class DrapeSettings:
     launches: 5 instead of 10 made default skirts ~27 % faster, all still ok,
     the end shapes 1 cm apart on average (the time step changes them as much)."""
     min_frames: int = 12
-    max_frames: int = 240
+    max_frames: int = 120
     settle_window: int = 6
     """Frames over which the shape must have stopped changing."""
-    settle_mean_speed: float = 0.005
+    settle_mean_speed: float = 0.02
     """m/s. Slack cloth near equilibrium creeps at a steady speed under Style3D's
     fixed matrix (a default skirt at 0.16 mm per frame, ~1 cm/s), so a loose rule
-    stops it early: with 0.02 m/s and 4 mm the 0.5 s quarter-step continuation
+    stops it early: with this 0.02 m/s and 4 mm the 0.5 s quarter-step continuation
     (benchmarks/bench_equilibrium.py) moved default drapes 6.0 / 12.4 mm (skirts,
     median mean / p95; seed 0 13.4 / 29.2), 4.9 / 11.5 (shirts), 4.9 / 9.9
     (kimonos); with 0.005 m/s and 2 mm 4.7 / 10.1 (seed 0 5.2 / 16.5), 2.8 /
-    8.1 and 3.8 / 6.3, for about 40 % more frames (issue 12)."""
-    settle_motion_m: float = 0.002
+    8.1 and 3.8 / 6.3, for about 40 % more frames (issue 12); not the default
+    yet (see :attr:`drape_strain`)."""
+    settle_motion_m: float = 0.004
     """Largest vertex displacement over the settle window, metres."""
     budget_s: float = 90.0
     """Budget of one attempt in CPU seconds of the simulating process (so a busy
@@ -102,9 +103,9 @@ class DrapeSettings:
     """Sewing ends (and the seams are welded) when every spring-sewn gap is below this..."""
     sew_max_frames: int = 40
     """... or after this many frames."""
-    drape_stretch: float | None = None
+    drape_stretch: float | None = 10.0
     """A fixed stretch stiffness of the soft drape phase, N/m, instead of the
-    :attr:`drape_strain` rule (None: the rule). Until issue 12 the recipe was a
+    :attr:`drape_strain` rule (None: the rule). The default recipe is still a
     fixed 10 N/m for 30 frames: a default skirt hung ~9 % long under it and a
     Cusick specimen of chiffon-like cloth draped like a stiff woven (DC 62 %)."""
     drape_strain: float | None = 0.02
@@ -133,8 +134,8 @@ class DrapeSettings:
     6-9 folds, within 1.1 points at half the time step at both ends; default
     drapes continued 0.5 s at a quarter step move 4.2 / 10.6 mm (skirts, median
     mean / p95), 4.3 / 8.1 (shirts), 2.3 / 5.4 (kimonos)."""
-    drape_frames: int = 60
-    """Frames of the soft drape phase (1 s at the default 60 frames per second)."""
+    drape_frames: int = 30
+    """Frames of the soft drape phase (0.5 s at the default 60 frames per second)."""
     drape_hold_frames: int = 0
     """Frames of the real material with the supports still held, between the soft
     phase and the release: soft cloth that hung stretched contracts while its
