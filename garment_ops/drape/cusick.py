@@ -11,8 +11,9 @@ folds.
 The specimen is simulated with the same pieces and phases as a garment
 (:mod:`garment_ops.drape.draper`): Style3D with the project's material mapping
 (:func:`~garment_ops.drape.stiffness.style3d_stiffness`), the soft drape phase
-at the stiffness of the recipe's rule (:func:`~garment_ops.drape.draper.soft_stretch`:
-~4.4 N/m for the 6 cm overhang) for ``drape_frames`` frames, then the real
+at the recipe's soft stiffness (:func:`~garment_ops.drape.draper.soft_stretch`: the
+fixed ``drape_stretch``, or the ``drape_strain`` rule, ~4.4 N/m for the 6 cm overhang
+at 2 %) for ``drape_frames`` frames, then the real
 material until the static rule, then the equilibrium check. The disk
 region is held throughout (the clamp), the disk itself is a collision body.
 """

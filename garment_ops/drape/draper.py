@@ -525,7 +525,17 @@ class Draper:
                 sewn = welded
                 springs = None
 
-        # phase 2: fall as soft cloth hanging from its supports (see DrapeSettings.drape_stretch)
+        def rebuild(material):
+            """Go on from where the cloth is with ``material``: None, or the failed result."""
+            nonlocal model, solver, pipe, contacts, state, control
+            x = state[0].particle_q.numpy().astype(np.float64)
+            try:
+                model, solver, pipe, contacts, state, control = self._build(sewn, x, cv, cf, material, s)
+            except (ValueError, RuntimeError, IndexError) as exc:
+                return fail_build(exc)
+            return None
+
+        # phase 2: fall as soft cloth hanging from its supports (see DrapeSettings.drape_stretch, drape_strain)
         soft = None
         if s.drape_frames > 0 and not exploded and not timed_out:
             x_now = state[0].particle_q.numpy().astype(np.float64)
@@ -543,11 +553,9 @@ class Draper:
                         wp.array(x_now[pins].astype(np.float32), dtype=wp.vec3, device="cpu"))
             run(s.drape_frames, lambda q, st: False)
             if not exploded and not timed_out:
-                x_now = state[0].particle_q.numpy().astype(np.float64)
-                try:
-                    model, solver, pipe, contacts, state, control = self._build(sewn, x_now, cv, cf, sample.material, s)
-                except (ValueError, RuntimeError, IndexError) as exc:
-                    return fail_build(exc)
+                failed = rebuild(sample.material)
+                if failed is not None:
+                    return failed
                 if held is not None and s.drape_hold_frames > 0:
                     run(s.drape_hold_frames, lambda q, st: False)
             held = None
@@ -562,11 +570,9 @@ class Draper:
                 return fail_build(exc)
             run(s.relax_frames, SettleRule(s, x_now))
             if not exploded and not timed_out:
-                x_now = state[0].particle_q.numpy().astype(np.float64)
-                try:
-                    model, solver, pipe, contacts, state, control = self._build(sewn, x_now, cv, cf, sample.material, s)
-                except (ValueError, RuntimeError, IndexError) as exc:
-                    return fail_build(exc)
+                failed = rebuild(sample.material)
+                if failed is not None:
+                    return failed
 
         # phase 3: settle with the real material until static (low speed and the shape stopped changing)
         static = SettleRule(s, state[0].particle_q.numpy().astype(np.float64))
