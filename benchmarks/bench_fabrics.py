@@ -51,7 +51,8 @@ def main(argv=None) -> int:
     draper.warm_up()
     body = make_body(None)
     rows, pictures = {}, []
-    tmp = Path(tempfile.mkdtemp(prefix="fabrics-"))
+    tmpdir = tempfile.TemporaryDirectory(prefix="fabrics-")
+    tmp = Path(tmpdir.name)
     for name, mat in FABRICS.items():
         sample = make_sample("skirt", measurements=measure(body), material=Material(**mat), resolution=args.resolution)
         r = draper.drape(sample, body)
@@ -83,6 +84,7 @@ def main(argv=None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         canvas.save(args.out / "fabrics.png")
         print(f"wrote {args.out / 'fabrics.png'}", file=sys.stderr)
+    tmpdir.cleanup()
     if args.json:
         print(json.dumps({"resolution": args.resolution, "settings": overrides, "fabrics": rows}, indent=2))
         return 0

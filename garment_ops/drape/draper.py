@@ -133,7 +133,11 @@ class DrapeSettings:
     Cusick test then gives DC 22 % (chiffon-like bend) to 82 % (denim-like),
     6-9 folds, within 1.1 points at half the time step at both ends; default
     drapes continued 0.5 s at a quarter step move 4.2 / 10.6 mm (skirts, median
-    mean / p95), 4.3 / 8.1 (shirts), 2.3 / 5.4 (kimonos)."""
+    mean / p95), 4.3 / 8.1 (shirts), 2.3 / 5.4 (kimonos), with the stricter static
+    rule (``settle_mean_speed=0.005, settle_motion_m=0.002, max_frames=240``).
+    Not the default yet (a fixed :attr:`drape_stretch` wins): it costs about 1.7x
+    the frames, and the dataset-build resume and main-job tests, sized for
+    today's drape times, did not pass with it."""
     drape_frames: int = 30
     """Frames of the soft drape phase (0.5 s at the default 60 frames per second)."""
     drape_hold_frames: int = 0
@@ -542,10 +546,9 @@ class Draper:
             pins = np.flatnonzero(support_vertices(sample, sewn))
             soft = _soft_material(sample.material, soft_stretch(s, x_now, pins))
         if soft is not None:
-            try:
-                model, solver, pipe, contacts, state, control = self._build(sewn, x_now, cv, cf, soft, s)
-            except (ValueError, RuntimeError, IndexError) as exc:
-                return fail_build(exc)
+            failed = rebuild(soft)
+            if failed is not None:
+                return failed
             if len(pins):
                 # held by putting them back after every step (zero-mass pins made
                 # Style3D's self-collision explode where they touch other cloth)
@@ -564,10 +567,9 @@ class Draper:
         relax = _soft_material(sample.material, s.relax_stretch)
         if relax is not None and s.relax_frames > 0 and not exploded and not timed_out:
             x_now = state[0].particle_q.numpy().astype(np.float64)
-            try:
-                model, solver, pipe, contacts, state, control = self._build(sewn, x_now, cv, cf, relax, s)
-            except (ValueError, RuntimeError, IndexError) as exc:
-                return fail_build(exc)
+            failed = rebuild(relax)
+            if failed is not None:
+                return failed
             run(s.relax_frames, SettleRule(s, x_now))
             if not exploded and not timed_out:
                 failed = rebuild(sample.material)
