@@ -12,7 +12,7 @@ test_fraction: 0.05
 seed: 0
 store: out/datasets/studio.zarr
 mlflow_uri: null          # sqlite next to the store: out/datasets/mlflow.db
-time_budget_s: 25
+time_budget_s: 60
 retry_gentler: false
 drape: {}
 max_task_retries: 3

@@ -26,7 +26,13 @@ from garment_ops.patterns.material import Material  # noqa: E402
 
 FIDELITY = DrapeSettings(drape_stretch=None, drape_strain=0.02, drape_frames=60, settle_mean_speed=0.005,
                          settle_motion_m=0.002, max_frames=240)
-"""The recipe issue 12 measured to meet its targets (README, drape fidelity)."""
+"""The recipe issue 12 measured to meet its targets (README, drape fidelity): the default."""
+
+
+def test_the_default_recipe_is_the_measured_one():
+    assert DrapeSettings() == FIDELITY
+    tol = Tolerances()
+    assert (tol.max_equilibrium_mean_m, tol.max_equilibrium_p95_m) == (0.005, 0.015)
 
 
 @pytest.fixture(scope="module")
@@ -62,8 +68,9 @@ def test_every_drape_reports_its_equilibrium_check(draper, body, garment_type):
     assert len(q.equilibrium_trace) == frames
     times = [t for t, _, _ in q.equilibrium_trace]
     assert times == sorted(times) and times[-1] == pytest.approx(q.equilibrium_s)
-    # a real continuation: it moves the cloth a little (not zero, not flying apart)
-    assert 0.0 < q.equilibrium_mean_m <= q.equilibrium_p95_m <= q.equilibrium_max_m < 0.05, q
+    # a real continuation: it moves the cloth a little, and less than issue 12's 5 / 15 mm
+    assert 0.0 < q.equilibrium_mean_m <= q.equilibrium_p95_m <= q.equilibrium_max_m, q
+    assert q.equilibrium_mean_m < 0.005 and q.equilibrium_p95_m < 0.015, q
     assert r.check_seconds > 0.0
     rep = r.report()
     assert rep["quality"]["equilibrium_mean_m"] == q.equilibrium_mean_m
@@ -82,14 +89,16 @@ def test_the_check_leaves_the_drape_as_it_was(draper, body):
 def test_the_gate_fails_a_drape_that_still_moves(draper, body):
     r = _drape(draper, body, "skirt")
     q = r.quality
-    assert classify(q, Tolerances(), True) is None  # reported, not gated by default
+    assert classify(q, Tolerances(), True) is None  # gated by default, and this one is static
+    assert classify(q, Tolerances(max_equilibrium_mean_m=None, max_equilibrium_p95_m=None), True) is None
     tight = Tolerances(max_equilibrium_mean_m=q.equilibrium_mean_m / 2)
     assert classify(q, tight, True) == "not_static"
     assert classify(q, Tolerances(max_equilibrium_p95_m=q.equilibrium_p95_m / 2), True) == "not_static"
     assert classify(q, Tolerances(max_equilibrium_mean_m=2 * q.equilibrium_mean_m,
                                   max_equilibrium_p95_m=2 * q.equilibrium_p95_m), True) is None
-    unmeasured = _drape(draper, body, "skirt", equilibrium_frames=0).quality
-    assert classify(unmeasured, tight, True) == "not_static", "a gate asked for needs the check"
+    unchecked = _drape(draper, body, "skirt", equilibrium_frames=0)
+    assert unchecked.ok, "a drape with the check turned off is not gated on it"
+    assert classify(unchecked.quality, tight, True) == "not_static", "a gate asked for needs the check"
 
 
 # ---------------------------------------------------------------- the Cusick drape test
@@ -116,15 +125,15 @@ def test_cusick_measures_flat_and_folded_shapes():
 
 def test_cusick_soft_and_stiff_ends_of_the_material_range_drape_apart():
     """The two ends of the bend range on a small (12 mm) specimen with the project's
-    fidelity recipe (the 2 % strain rule, 60 frames, the stricter static rule; not yet
-    the default) drape like chiffon and like a stiff fabric: issue 12 asks for at least 40
+    default recipe (the 2 % strain rule, 60 frames, the stricter static rule) drape
+    like chiffon and like a stiff fabric: issue 12 asks for at least 40
     points between them. Measured: DC 23.3 % (1e-6 N*m, 8 folds) and 73.6 % (5e-5
     N*m, 6 folds); the full-size test (bench_cusick.py) 22.1 % and 81.8 %. With the
-    default recipe (a fixed 10 N/m soft fall for 30 frames) the ends were 52.6 % and
+    earlier recipe (a fixed 10 N/m soft fall for 30 frames) the ends were 52.6 % and
     79.8 %."""
     from garment_ops.drape.cusick import cusick_test
 
-    s = FIDELITY
+    s = DrapeSettings()
     soft = cusick_test(Material(stretch=949.0, bend=1e-6, shear=95.0), s, edge_m=0.012)
     stiff = cusick_test(Material(stretch=949.0, bend=5e-5, shear=95.0), s, edge_m=0.012)
     for r in (soft, stiff):

@@ -19,7 +19,7 @@ pytest.importorskip("torch")
 pytest.importorskip("newton")
 mlflow = pytest.importorskip("mlflow")
 
-from conftest import REPO, free_port, kill_group  # noqa: E402
+from conftest import REPO, ctrl_c_default, free_port, kill_group  # noqa: E402
 
 
 @pytest.fixture()
@@ -34,7 +34,7 @@ def test_studio_builds_trains_promotes_and_serves(tmp_path, rtmp):
     build = tmp_path / "build.json"
     build.write_text(json.dumps({
         "name": "studio-test", "garment_types": ["skirt"], "samples_per_type": 3, "resolution": "coarse",
-        "sketches_per_drape": 2, "time_budget_s": 25, "retry_gentler": False, "store": str(store),
+        "sketches_per_drape": 2, "time_budget_s": 60, "retry_gentler": False, "store": str(store),
         "progress_interval_s": 5, "workers": 2, "test_fraction": 0.0}))
     train = tmp_path / "train.json"
     train.write_text(json.dumps({
@@ -48,7 +48,7 @@ def test_studio_builds_trains_promotes_and_serves(tmp_path, rtmp):
     port = free_port()
     logf = tmp_path / "studio.log"
     proc = subprocess.Popen(cmd + ["--port", str(port)], env=env, cwd=tmp_path, stdout=open(logf, "w"),
-                            stderr=subprocess.STDOUT, start_new_session=True)
+                            stderr=subprocess.STDOUT, start_new_session=True, preexec_fn=ctrl_c_default)
     try:
         t0 = time.monotonic()
         while "is up at" not in logf.read_text():

@@ -29,17 +29,20 @@ The method (builder -> model -> states -> solver):
 4. **Fall soft, then settle** (:class:`Draper`): 60 frames/s, 5 solver steps
    per frame (300 Hz), 3 non-linear and 5 PCG iterations; body collision
    detection before every step; cloth self-collision (its broad phase once per
-   frame). First 30 frames (0.5 s) with stretch and shear scaled down to
-   10 N/m while the vertices the garment hangs from (a skirt's waistband, the
-   shoulder seams) are held (put back after every step): Style3D's fixed system
+   frame). First 60 frames (1 s) with stretch and shear scaled down to
+   rho g L / 0.02 (34-57 N/m on default garments, L the farthest a vertex hangs
+   from a support, so the cloth hangs about 2 % long) while the vertices the
+   garment hangs from (a skirt's waistband, the shoulder seams) are held (put
+   back after every step): Style3D's fixed system
    matrix resists out-of-plane motion in proportion to the membrane stiffness,
    and with the real 300-3000 N/m a flared hem that has to buckle into folds
    stays a rigid cone (a hanging trapezoid of 950 N/m cloth did not move in
    2 s at 300 Hz, drooped 4 cm at 2400 Hz, and fell 19 cm in 0.3 s at 10 N/m).
    Then the real material, nothing held, until static: mean speed below
-   2 cm/s *and* no vertex moved more than 4 mm over the last 6 frames (0.1 s).
-   The end state is an equilibrium of the real material; the soft phase is the
-   path to it. Budget 90 s per attempt; a failed attempt is retried once with
+   5 mm/s *and* no vertex moved more than 2 mm over the last 6 frames (0.1 s),
+   up to 240 frames. The end state is an equilibrium of the real material (an
+   equilibrium check continues it at a quarter step: 5 / 15 mm mean / p95 at
+   most); the soft phase is the path to it. Budget 90 s per attempt; a failed attempt is retried once with
    half the time step, one more iteration and self-collision on.
 5. **Measure** (:mod:`.quality`) against the full-resolution body, and classify
    (reason codes in :data:`REASONS`, thresholds in :class:`Tolerances`).

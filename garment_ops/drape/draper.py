@@ -4,7 +4,7 @@ builder -> model -> states -> solver: :func:`~garment_ops.drape.builder.build_mo
 builds a Newton model from the sewn, placed garment and the collision body; the
 loop steps SolverStyle3D and swaps two states: first a soft drape phase (the
 cloth falls with lowered stretch while its supports are held, see
-:attr:`DrapeSettings.drape_stretch`), then the real material until the cloth
+:attr:`DrapeSettings.drape_strain`), then the real material until the cloth
 is static (low speed *and* a shape that stopped changing over a window of
 frames), the time budget runs out, or the frame limit is reached. A failed attempt is retried
 once with a gentler setting (half the time step, more iterations).
@@ -55,19 +55,18 @@ class DrapeSettings:
     launches: 5 instead of 10 made default skirts ~27 % faster, all still ok,
     the end shapes 1 cm apart on average (the time step changes them as much)."""
     min_frames: int = 12
-    max_frames: int = 120
+    max_frames: int = 240
     settle_window: int = 6
     """Frames over which the shape must have stopped changing."""
-    settle_mean_speed: float = 0.02
+    settle_mean_speed: float = 0.005
     """m/s. Slack cloth near equilibrium creeps at a steady speed under Style3D's
     fixed matrix (a default skirt at 0.16 mm per frame, ~1 cm/s), so a loose rule
-    stops it early: with this 0.02 m/s and 4 mm the 0.5 s quarter-step continuation
+    stops it early: with the earlier 0.02 m/s and 4 mm the 0.5 s quarter-step continuation
     (benchmarks/bench_equilibrium.py) moved default drapes 6.0 / 12.4 mm (skirts,
     median mean / p95; seed 0 13.4 / 29.2), 4.9 / 11.5 (shirts), 4.9 / 9.9
     (kimonos); with 0.005 m/s and 2 mm 4.7 / 10.1 (seed 0 5.2 / 16.5), 2.8 /
-    8.1 and 3.8 / 6.3, for about 40 % more frames (issue 12); not the default
-    yet (see :attr:`drape_strain`)."""
-    settle_motion_m: float = 0.004
+    8.1 and 3.8 / 6.3, for about 40 % more frames (issue 12)."""
+    settle_motion_m: float = 0.002
     """Largest vertex displacement over the settle window, metres."""
     budget_s: float = 90.0
     """Budget of one attempt in CPU seconds of the simulating process (so a busy
@@ -103,9 +102,9 @@ class DrapeSettings:
     """Sewing ends (and the seams are welded) when every spring-sewn gap is below this..."""
     sew_max_frames: int = 40
     """... or after this many frames."""
-    drape_stretch: float | None = 10.0
+    drape_stretch: float | None = None
     """A fixed stretch stiffness of the soft drape phase, N/m, instead of the
-    :attr:`drape_strain` rule (None: the rule). The default recipe is still a
+    :attr:`drape_strain` rule (None: the rule). Until issue 12 the recipe was a
     fixed 10 N/m for 30 frames: a default skirt hung ~9 % long under it and a
     Cusick specimen of chiffon-like cloth draped like a stiff woven (DC 62 %)."""
     drape_strain: float | None = 0.02
@@ -134,18 +133,16 @@ class DrapeSettings:
     6-9 folds, within 1.1 points at half the time step at both ends; default
     drapes continued 0.5 s at a quarter step move 4.2 / 10.6 mm (skirts, median
     mean / p95), 4.3 / 8.1 (shirts), 2.3 / 5.4 (kimonos), with the stricter static
-    rule (``settle_mean_speed=0.005, settle_motion_m=0.002, max_frames=240``).
-    Not the default yet (a fixed :attr:`drape_stretch` wins): it costs about 1.7x
-    the frames, and the dataset-build resume and main-job tests, sized for
-    today's drape times, did not pass with it."""
-    drape_frames: int = 30
-    """Frames of the soft drape phase (0.5 s at the default 60 frames per second)."""
+    rule (``settle_mean_speed=0.005, settle_motion_m=0.002, max_frames=240``),
+    for about 1.7x the frames of the earlier recipe."""
+    drape_frames: int = 60
+    """Frames of the soft drape phase (1 s at the default 60 frames per second)."""
     drape_hold_frames: int = 0
     """Frames of the real material with the supports still held, between the soft
     phase and the release: soft cloth that hung stretched contracts while its
     supports cannot slide. Measured (default skirt, seed 0, 0.5 s quarter-step
     continuation, mean / p95): 6 frames after a 60-frame fall at 10 N/m 7.4 /
-    18.7 mm (13.4 / 29.2 for today's recipe), after one at 30 N/m 7.9 / 16.5
+    18.7 mm (13.4 / 29.2 for the earlier 10 N/m, 30-frame recipe), after one at 30 N/m 7.9 / 16.5
     (5.5 / 12.9 without), so it is off by default."""
     relax_stretch: float | None = None
     """Stretch stiffness of a relax phase between the soft fall and the real
@@ -163,8 +160,10 @@ class DrapeSettings:
     """Frames of the equilibrium check (0: none): the end state is continued with
     the same model and material at a quarter of the time step
     (:data:`EQUILIBRIUM_STEP_DIVISOR`) and its displacement is reported in the
-    quality figures (``equilibrium_mean_m``, ``equilibrium_p95_m``). The returned
-    drape is the end state before the check."""
+    quality figures (``equilibrium_mean_m``, ``equilibrium_p95_m``), which
+    :class:`~garment_ops.drape.result.Tolerances` gate (5 / 15 mm): a drape that
+    still moves is ``not_static``. The returned drape is the end state before the
+    check. 0 turns the check and its gate off."""
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -445,6 +444,8 @@ class Draper:
         tfaces = np.asarray(sample.mesh.faces, np.int32)
         uv = np.asarray(sample.mesh.uv, np.float32)
         tol = self.tolerances
+        if s.equilibrium_frames == 0:  # no check asked for: nothing to gate
+            tol = replace(tol, max_equilibrium_mean_m=None, max_equilibrium_p95_m=None)
         x0, layout_gap = place(sample, sewn, verts, gap=s.gap_m)
         x0 = push_outside(x0, cv, cf, s.placement_clearance_m)
         place_template = x0[sewn.weld]

@@ -53,12 +53,14 @@ class Tolerances:
     """Largest distance from a point of the upper arm bone to the nearest sleeve vertex."""
     explode_extent_m: float = 3.0
     """A drape whose box is larger than this exploded."""
-    max_equilibrium_mean_m: float | None = None
+    max_equilibrium_mean_m: float | None = 0.005
     """Largest mean displacement of the equilibrium check (the end state continued
     at a quarter of the time step, :attr:`DrapeSettings.equilibrium_frames`) for a
-    static drape; None: measured and reported, not gated. The target is 0.005."""
-    max_equilibrium_p95_m: float | None = None
-    """The same for its p95; None: not gated. The target is 0.015."""
+    static drape, metres; None: measured and reported, not gated. A gate with no
+    figure (the check not run) fails, except that the Draper drops the gate when
+    its settings turn the check off."""
+    max_equilibrium_p95_m: float | None = 0.015
+    """The same for its p95, metres; None: not gated."""
 
 
 @dataclass
