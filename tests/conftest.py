@@ -20,6 +20,14 @@ REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 
 
+def ctrl_c_default() -> None:
+    """``preexec_fn`` for a child a test will Ctrl-C (SIGINT): the default
+    disposition, as in a terminal. A pytest started in the background (``cmd &``
+    from a script, nohup) has SIGINT ignored, every child inherits that, and
+    Python then leaves it ignored, so the test's Ctrl-C would do nothing."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

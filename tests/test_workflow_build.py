@@ -28,6 +28,7 @@ pytest.importorskip("mlflow")
 pytest.importorskip("zarr")
 pytest.importorskip("newton")
 
+from conftest import ctrl_c_default  # noqa: E402
 from garment_ops.dataset import config as C  # noqa: E402
 from garment_ops.dataset import store as S  # noqa: E402
 
@@ -233,7 +234,8 @@ def test_resume_after_ctrl_c_never_resimulates_and_growing_appends(ray_cluster, 
     cfg = C.load_config(cfg_file)
     env = {**os.environ, "RAY_ADDRESS": ray_cluster, "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen([sys.executable, "-m", "workflows.build_dataset", "--config", str(cfg_file)],
-                            cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=ctrl_c_default)
     try:
         _wait_finished(cfg.store, "skirt", 2, proc)
         proc.send_signal(signal.SIGINT)  # Ctrl-C
