@@ -79,9 +79,12 @@ def test_a_tight_budget_ends_the_same_way_under_competing_busy_loops():
     a wall-clock budget would then end the drape after about a quarter of the
     frames. Counted in CPU time it ends the same way (timeout) after about as
     many frames as alone (CPU time per frame varies by +-25 % between runs on a
-    shared machine, and more under time-slicing, hence the margin)."""
+    shared machine, and more under time-slicing, hence the margin). The budget is
+    large enough that the frames, not the set-up before them (placement, model
+    build: 1.5-2 s of CPU on a coarse skirt), take most of it: at 2 s a drape got
+    1-6 frames, at 6 s 30-41."""
     core = sorted(os.sched_getaffinity(0))[-1]
-    budget = 2.0
+    budget = 6.0
     quiet = _drape_child(budget, core)
     busy = [subprocess.Popen([sys.executable, "-c", f"import os\nos.sched_setaffinity(0, {{{core}}})\nwhile True: pass"],
                              start_new_session=True) for _ in range(3)]
