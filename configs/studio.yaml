@@ -1,5 +1,5 @@
 # The main job's dataset (garment studio): 10 of each type at coarse resolution, each on its own
-# sampled body, draped with Newton and drawn as 3 sketches; a few minutes on 2 cores. Enough to
+# sampled body, draped with Newton and drawn as 3 sketches; ~7 minutes on 2 cores. Enough to
 # try the designers' UI end to end; configs/laptop.yaml makes a dataset worth designing with.
 name: studio
 garment_types: [shirt, skirt, kimono]

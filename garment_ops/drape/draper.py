@@ -130,11 +130,10 @@ class DrapeSettings:
     stretched and must contract under the real material, which Style3D does
     slowly out of plane; too stiff, it does not fall. Measured (issue 12): the
     Cusick test then gives DC 22 % (chiffon-like bend) to 82 % (denim-like),
-    6-9 folds, within 1.1 points at half the time step at both ends; default
+    6-9 folds, within 0.9 points at half the time step at both ends; default
     drapes continued 0.5 s at a quarter step move 4.2 / 10.6 mm (skirts, median
     mean / p95), 4.3 / 8.1 (shirts), 2.3 / 5.4 (kimonos), with the stricter static
-    rule (``settle_mean_speed=0.005, settle_motion_m=0.002, max_frames=240``),
-    for about 1.7x the frames of the earlier recipe."""
+    rule (``settle_mean_speed=0.005, settle_motion_m=0.002, max_frames=240``)."""
     drape_frames: int = 60
     """Frames of the soft drape phase (1 s at the default 60 frames per second)."""
     drape_hold_frames: int = 0
