@@ -65,7 +65,7 @@ class DrapeSettings:
     (benchmarks/bench_equilibrium.py) moved default drapes 6.0 / 12.4 mm (skirts,
     median mean / p95; seed 0 13.4 / 29.2), 4.9 / 11.5 (shirts), 4.9 / 9.9
     (kimonos); with 0.005 m/s and 2 mm 4.7 / 10.1 (seed 0 5.2 / 16.5), 2.8 /
-    8.1 and 3.8 / 6.3, for about 40 % more frames (issue 12)."""
+    8.1 and 3.8 / 6.3 (issue 12)."""
     settle_motion_m: float = 0.002
     """Largest vertex displacement over the settle window, metres."""
     budget_s: float = 90.0
