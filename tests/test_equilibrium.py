@@ -133,9 +133,8 @@ def test_cusick_soft_and_stiff_ends_of_the_material_range_drape_apart():
     79.8 %."""
     from garment_ops.drape.cusick import cusick_test
 
-    s = DrapeSettings()
-    soft = cusick_test(Material(stretch=949.0, bend=1e-6, shear=95.0), s, edge_m=0.012)
-    stiff = cusick_test(Material(stretch=949.0, bend=5e-5, shear=95.0), s, edge_m=0.012)
+    soft = cusick_test(Material(stretch=949.0, bend=1e-6, shear=95.0), edge_m=0.012)
+    stiff = cusick_test(Material(stretch=949.0, bend=5e-5, shear=95.0), edge_m=0.012)
     for r in (soft, stiff):
         assert r.settled and 0.0 < r.drape_coefficient < 1.0
         assert 4 <= r.folds <= 10, r.folds
@@ -162,7 +161,8 @@ def test_soft_stiffness_rule_scales_with_the_hang():
     assert soft_stretch(rule, 10.0 * x, clamp) == pytest.approx(10.0 * k, rel=0.02)
     assert soft_stretch(replace(rule, drape_stretch=7.0), x, clamp) == 7.0
     assert soft_stretch(replace(rule, drape_strain=None), x, clamp) is None
-    assert soft_stretch(FIDELITY, x, clamp) == pytest.approx(k)
+    recipe = DrapeSettings()  # the recipe uses the rule
+    assert recipe.drape_stretch is None and soft_stretch(recipe, x, clamp) == pytest.approx(k)
 
 
 def test_the_measured_alternatives_run_as_a_drape(draper, body):
