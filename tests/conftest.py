@@ -1,4 +1,5 @@
-"""Shared fixtures: a synthetic dataset store for the learning tests, a Ray head on loopback."""
+"""Shared fixtures: a synthetic dataset store for the learning tests, a Ray head on loopback,
+the designers' service; and how the suite is spread over parallel workers."""
 
 from __future__ import annotations
 
@@ -220,14 +221,46 @@ def start_service(uri: str, *, extra: tuple = (), timeout: float = 240.0):
     return proc, url, tmp
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def service(serve_registry):
     """The real service (Ray Serve, FastAPI, the registry's @production models) on a free
-    loopback port for one test module (its Ray is gone before the next module's timing-
-    sensitive tests run). Yields {"url", "uri", "proc", "log", ...registry}."""
+    loopback port, started once for the session and shared by the modules of the
+    ``service`` group (test_serve, test_ui, test_fuzz_api: one worker runs them all, see
+    ``pytest_collection_modifyitems``). Tests that move the alias put it back before they
+    end. Yields {"url", "uri", "proc", "log", ...registry}."""
     pytest.importorskip("ray")
     pytest.importorskip("fastapi")
     proc, url, tmp = start_service(serve_registry["uri"], extra=("--reload-interval", "3"))
     yield {**serve_registry, "url": url, "proc": proc, "log": Path(tmp) / "serve.log"}
     kill_group(proc)
     shutil.rmtree(tmp, ignore_errors=True)
+
+
+# ---------------------------------------------------------------- parallel workers
+
+SHARED_GROUPS = {"test_serve": "service", "test_ui": "service", "test_fuzz_api": "service"}
+"""Modules that share a session fixture run on one worker (pyproject's ``-n 2 --dist
+loadgroup``): the service is started once, not once per module or per worker."""
+
+LONGEST_FIRST = ("test_workflow_build", "service", "test_store_safety", "test_studio", "test_workflow_job",
+                 "test_learn_workflow", "test_drape", "test_equilibrium", "test_drape_budget", "test_retarget",
+                 "test_learn", "test_bad_inputs")
+"""Groups in the order they are handed to the workers, longest first (measured with
+``--durations``), so that no long group starts last; the rest follow in file order."""
+
+
+def pytest_collection_modifyitems(config, items):
+    """Every module is one xdist group (its module fixtures are built once, on one worker),
+    modules sharing a session fixture are one group (SHARED_GROUPS), and groups go out
+    longest first. The order within a module is unchanged; without xdist this only
+    reorders whole modules."""
+    rank = {g: i for i, g in enumerate(LONGEST_FIRST)}
+    first_seen: dict = {}
+    keyed = []
+    for pos, item in enumerate(items):
+        mod = item.module.__name__.rpartition(".")[2] if item.module else item.nodeid
+        group = SHARED_GROUPS.get(mod, mod)
+        item.add_marker(pytest.mark.xdist_group(group))
+        first_seen.setdefault(group, pos)
+        keyed.append(((rank.get(group, len(rank)), first_seen[group], pos), item))
+    items[:] = [item for _, item in sorted(keyed, key=lambda k: k[0])]

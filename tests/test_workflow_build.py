@@ -291,7 +291,8 @@ def _wait_started(url: str, t: str, stop: threading.Event) -> None:
 
 
 def _build_while_killing(cfg, garment_type: str, mid_drape_s: float):
-    """Run a build while a thread kills one simulation worker of it.
+    """Run a build while a thread kills one simulation worker of it (of this module's
+    Ray only: a parallel test worker may be running a build of its own).
 
     The killer waits until a task of this build has started; with
     ``mid_drape_s`` > 0 it waits that long and kills the worker only if it is
@@ -303,15 +304,22 @@ def _build_while_killing(cfg, garment_type: str, mid_drape_s: float):
 
     killed: list[int] = []
     stop = threading.Event()
+    ours = os.environ["RAY_TMPDIR"]  # the module's Ray (ray_cluster); other tests' Rays run beside it
 
     def simulating(p) -> bool:
         return " ".join(p.cmdline() or []).startswith("ray::simulate_sample")
+
+    def of_this_ray(p) -> bool:
+        try:
+            return p.environ().get("RAY_TMPDIR") == ours
+        except (psutil.AccessDenied, psutil.NoSuchProcess):
+            return False
 
     def killer():
         _wait_started(cfg.store, garment_type, stop)
         while not stop.is_set() and not killed:
             for p in psutil.process_iter(["pid", "cmdline"]):
-                if " ".join(p.info["cmdline"] or []).startswith("ray::simulate_sample"):
+                if " ".join(p.info["cmdline"] or []).startswith("ray::simulate_sample") and of_this_ray(p):
                     try:
                         if mid_drape_s > 0:
                             time.sleep(mid_drape_s)
