@@ -50,7 +50,7 @@ def _top_view(results: list, labels: list[str], path: Path, px: int = 220) -> No
 
 def main(argv=None) -> int:
     from garment_ops.drape.cusick import cusick_test
-    from garment_ops.drape.draper import DrapeSettings, settings_with
+    from garment_ops.drape.settings import DrapeSettings, settings_with
     from garment_ops.patterns.material import Material
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

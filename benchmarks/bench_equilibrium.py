@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def _parse_set(items: list[str]) -> dict:
-    from garment_ops.drape.draper import SETTING_RANGES
+    from garment_ops.drape.settings import SETTING_RANGES
 
     out = {}
     for it in items:
@@ -42,7 +42,7 @@ def main(argv=None) -> int:
 
     from garment_ops.body import make_body, measure, sample_betas
     from garment_ops.drape import Draper
-    from garment_ops.drape.draper import DrapeSettings, settings_with
+    from garment_ops.drape.settings import DrapeSettings, settings_with
     from garment_ops.patterns import random_sample
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

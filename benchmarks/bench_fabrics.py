@@ -34,7 +34,7 @@ def main(argv=None) -> int:
 
     from garment_ops.body import make_body, measure
     from garment_ops.drape import Draper
-    from garment_ops.drape.draper import DrapeSettings, settings_with
+    from garment_ops.drape.settings import DrapeSettings, settings_with
     from garment_ops.drape.quality import fold_count, hem_profile
     from garment_ops.patterns import make_sample
     from garment_ops.patterns.material import Material

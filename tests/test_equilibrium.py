@@ -18,7 +18,7 @@ pytest.importorskip("warp")
 
 from garment_ops.body import make_body, measure  # noqa: E402
 from garment_ops.drape import Draper, Tolerances  # noqa: E402
-from garment_ops.drape.draper import DrapeSettings  # noqa: E402
+from garment_ops.drape.settings import DrapeSettings  # noqa: E402
 from garment_ops.drape.quality import classify  # noqa: E402
 from garment_ops.patterns import make_sample  # noqa: E402
 from garment_ops.patterns.material import Material  # noqa: E402
@@ -149,7 +149,7 @@ def test_soft_stiffness_rule_scales_with_the_hang():
     from a support: ~4.4 N/m for a Cusick specimen's 6 cm overhang at 2 %, ten
     times that for a 60 cm hang; a fixed drape_stretch wins; neither: no soft phase."""
     from garment_ops.drape.cusick import DISK_RADIUS_M, specimen_mesh
-    from garment_ops.drape.draper import soft_stretch
+    from garment_ops.drape.settle import soft_stretch
     from garment_ops.drape.stiffness import DENSITY
 
     xy, _faces, _ring = specimen_mesh(0.006)

@@ -496,7 +496,7 @@ def _run_build(config: BuildConfig, url: str, lease, *, address: str | None, tty
 def default_hard_timeout(time_budget_s: float) -> float:
     """Wall seconds after which the driver cancels a sample's task: beyond the drape's
     own wall-clock safety stop (WALL_FACTOR x each attempt's CPU budget + slack)."""
-    from garment_ops.drape.draper import WALL_FACTOR, WALL_SLACK_S
+    from garment_ops.drape.settings import WALL_FACTOR, WALL_SLACK_S
 
     return WALL_FACTOR * time_budget_s + 2 * WALL_SLACK_S + 120.0
 

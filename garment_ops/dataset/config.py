@@ -121,7 +121,7 @@ class BuildConfig:
             raise GarmentError("drape must be a mapping of DrapeSettings overrides")
         if "budget_s" in self.drape:
             raise GarmentError("drape.budget_s cannot be set: the budget is time_budget_s")
-        from garment_ops.drape.draper import settings_with  # noqa: PLC0415 (pure, no kernels)
+        from garment_ops.drape.settings import settings_with  # noqa: PLC0415 (pure, no kernels)
 
         settings_with(self.drape)  # names, types and ranges, like every other field
 

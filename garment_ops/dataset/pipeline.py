@@ -22,7 +22,7 @@ from .specs import make_spec, sample_seed
 def drape_settings(config: BuildConfig):
     """The DrapeSettings of a build: the overrides, and the per-sample budget
     split between the first attempt and the gentler retry (1.5x as long)."""
-    from garment_ops.drape.draper import settings_with
+    from garment_ops.drape.settings import settings_with
 
     s = settings_with(config.drape)
     budget = config.time_budget_s / 2.5 if config.retry_gentler else config.time_budget_s

@@ -62,8 +62,9 @@ by 20-50 %. Known limits: folds below the mesh spacing of coarse drapes are not
 resolved; a drape that fails once costs its retry (30-75 s).
 """
 
-from .draper import Draper, DrapeSettings
+from .draper import Draper
 from .result import REASONS, DrapeResult, Quality, Tolerances
+from .settings import DrapeSettings
 from .stiffness import DENSITY, style3d_stiffness
 
 __all__ = ["Draper", "DrapeSettings", "DrapeResult", "Quality", "Tolerances", "REASONS", "DENSITY", "style3d_stiffness"]

@@ -11,7 +11,7 @@ folds.
 The specimen is simulated with the same pieces and phases as a garment
 (:mod:`garment_ops.drape.draper`): Style3D with the project's material mapping
 (:func:`~garment_ops.drape.stiffness.style3d_stiffness`), the soft drape phase
-at the recipe's soft stiffness (:func:`~garment_ops.drape.draper.soft_stretch`: the
+at the recipe's soft stiffness (:func:`~garment_ops.drape.settle.soft_stretch`: the
 fixed ``drape_stretch``, or the ``drape_strain`` rule, ~4.4 N/m for the 6 cm overhang
 at 2 %) for ``drape_frames`` frames, then the real
 material until the static rule, then the equilibrium check. The disk
@@ -153,8 +153,8 @@ def cusick_test(material, settings=None, *, edge_m: float = 0.006, density: floa
     from newton.solvers import SolverStyle3D
 
     from .builder import build_model
-    from .draper import (EQUILIBRIUM_STEP_DIVISOR, DrapeSettings, SettleRule, _BroadPhasePerFrame, _soft_material, quiet_warp,
-                         soft_stretch, step_frame)
+    from .settings import EQUILIBRIUM_STEP_DIVISOR, DrapeSettings
+    from .settle import SettleRule, _BroadPhasePerFrame, _soft_material, quiet_warp, soft_stretch, step_frame
     from .kernels import hold_kernel
     from .placement import SewnMesh
     from .stiffness import style3d_stiffness

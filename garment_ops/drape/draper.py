@@ -4,10 +4,13 @@ builder -> model -> states -> solver: :func:`~garment_ops.drape.builder.build_mo
 builds a Newton model from the sewn, placed garment and the collision body; the
 loop steps SolverStyle3D and swaps two states: first a soft drape phase (the
 cloth falls with lowered stretch while its supports are held, see
-:attr:`DrapeSettings.drape_strain`), then the real material until the cloth
-is static (low speed *and* a shape that stopped changing over a window of
-frames), the time budget runs out, or the frame limit is reached. A failed attempt is retried
-once with a gentler setting (half the time step, more iterations).
+:attr:`~garment_ops.drape.settings.DrapeSettings.drape_strain`), then the real
+material until the cloth is static (low speed *and* a shape that stopped changing
+over a window of frames, :class:`~garment_ops.drape.settle.SettleRule`), the time
+budget runs out, or the frame limit is reached; the equilibrium check
+(:func:`~garment_ops.drape.settle.equilibrium_trace`) continues the end state at a
+quarter step. A failed attempt is retried once with a gentler setting (half the
+time step, more iterations).
 
 One :class:`Draper` per process (per core): Warp compiles and loads its kernels
 on first use; a warm Draper drapes many samples in a row without paying that
@@ -20,7 +23,7 @@ import contextlib
 import dataclasses
 import io
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -28,295 +31,12 @@ from garment_ops.errors import MeshError
 
 from . import quality as _quality
 from .builder import build_model
+from .collision import _body_arrays, _collision_mesh
 from .placement import place, push_outside, sew, support_vertices, weld_all, weld_output
 from .result import DrapeResult, Quality, Tolerances
+from .settings import WALL_FACTOR, WALL_SLACK_S, DrapeSettings
+from .settle import SettleRule, _BroadPhasePerFrame, _soft_material, equilibrium_trace, quiet_warp, soft_stretch
 from .stiffness import style3d_stiffness
-
-
-@dataclass(frozen=True)
-class DrapeSettings:
-    """Solver and settling settings of one attempt."""
-
-    fps: float = 60.0
-    """Frames per simulated second (collision detection and settle checks run per frame)."""
-    substeps: int = 5
-    """Solver steps per frame: dt = 1 / (fps * substeps) (300 Hz by default).
-
-    Measured on a default-resolution skirt: the end shapes at 300 Hz / 3
-    iterations and 600 Hz / 2 iterations differ by 7 mm on average (17 mm p95),
-    300 Hz and 1200 Hz by 22 mm (53 mm p95): Style3D's fixed matrix damps
-    out-of-plane motion at large steps (NOTES.md), so coarser steps settle a
-    little early with less sag. The retry halves the step."""
-    iterations: int = 3
-    """Style3D non-linear iterations per step."""
-    linear_iterations: int = 5
-    """PCG iterations per non-linear iteration. On the CPU a step's cost is
-    mostly Warp's per-launch overhead, and PCG iterations are most of the
-    launches: 5 instead of 10 made default skirts ~27 % faster, all still ok,
-    the end shapes 1 cm apart on average (the time step changes them as much)."""
-    min_frames: int = 12
-    max_frames: int = 240
-    settle_window: int = 6
-    """Frames over which the shape must have stopped changing."""
-    settle_mean_speed: float = 0.005
-    """m/s. Slack cloth near equilibrium creeps at a steady speed under Style3D's
-    fixed matrix (a default skirt at 0.16 mm per frame, ~1 cm/s), so a loose rule
-    stops it early: with the earlier 0.02 m/s and 4 mm the 0.5 s quarter-step continuation
-    (benchmarks/bench_equilibrium.py) moved default drapes 6.0 / 12.4 mm (skirts,
-    median mean / p95; seed 0 13.4 / 29.2), 4.9 / 11.5 (shirts), 4.9 / 9.9
-    (kimonos); with 0.005 m/s and 2 mm 4.7 / 10.1 (seed 0 5.2 / 16.5), 2.8 /
-    8.1 and 3.8 / 6.3 (issue 12)."""
-    settle_motion_m: float = 0.002
-    """Largest vertex displacement over the settle window, metres."""
-    budget_s: float = 90.0
-    """Budget of one attempt in CPU seconds of the simulating process (so a busy
-    machine does not change the outcome); the wall clock stops an attempt only at
-    ``WALL_FACTOR`` x this plus ``WALL_SLACK_S`` (a safety stop). Running out in any
-    phase ends the attempt with reason ``timeout``."""
-    gap_m: float = 0.015
-    """Distance of the placed cloth from the body, metres."""
-    placement_clearance_m: float = 0.006
-    """Placed vertices inside the collision body or closer than this are moved this far outside."""
-    contact_ke: float = 1.0e3
-    contact_kd: float = 1.0e-2
-    contact_mu: float = 0.5
-    contact_gap_m: float = 0.012
-    """Soft-contact detection distance added to the particle radius."""
-    particle_radius_m: float = 0.004
-    collide_every_step: bool = True
-    """Body collision detection before every solver step, not once per frame
-    (measured: a kimono sleeve falling onto the arm moved more than the
-    1.6 cm contact margin within one frame and passed 3 cm into the elbow)."""
-    self_collision: bool = True
-    """Cloth self-collision, for every garment type. Sleeves over the
-    bodice start tangled without it, and flared skirts falling as soft cloth
-    fold onto themselves (3 of 8 random skirts failed self_intersection
-    without it). Costs ~40 % of a step with its broad phase once per frame."""
-    sew_stiffness: float = 0.25
-    """Sewing springs: stiffness as a fraction of the explicit limit m / dt^2 of the lighter copy."""
-    sew_damping: float = 0.5
-    """Sewing springs: damping as a fraction of m / dt."""
-    sew_speed: float = 0.5
-    """Sewing springs: their rest length shrinks from the placed gap to zero at this speed, m/s."""
-    sew_close_m: float = 0.004
-    """Sewing ends (and the seams are welded) when every spring-sewn gap is below this..."""
-    sew_max_frames: int = 40
-    """... or after this many frames."""
-    drape_stretch: float | None = None
-    """A fixed stretch stiffness of the soft drape phase, N/m, instead of the
-    :attr:`drape_strain` rule (None: the rule). Until issue 12 the recipe was a
-    fixed 10 N/m for 30 frames: a default skirt hung ~9 % long under it and a
-    Cusick specimen of chiffon-like cloth draped like a stiff woven (DC 62 %)."""
-    drape_strain: float | None = 0.02
-    """Strain the soft drape phase lets the cloth hang at under its own weight
-    (None, with :attr:`drape_stretch` None too: no soft phase).
-
-    Style3D's fixed system matrix holds slack cloth in its placed shape: it
-    resists out-of-plane motion as if it were stretching, by a factor that
-    grows with the membrane stiffness, so a flared hem that must buckle into
-    folds to fall stays a rigid cone (a hanging 1 m trapezoid of 950 N/m cloth
-    did not move in 2 s at 300 Hz and drooped 4 cm at 2400 Hz). So the cloth
-    first falls for :attr:`drape_frames` frames with its stretch and shear
-    scaled down (bend unchanged: the folds form under the real bending
-    rigidity) while the vertices it hangs from are held
-    (:func:`~garment_ops.drape.placement.support_vertices`), then settles
-    with the real material, unpinned, until static. The end state is an
-    equilibrium of the real material; the soft phase is only the path to it.
-
-    The soft stiffness is ``rho * g * L / drape_strain`` N/m (:func:`soft_stretch`),
-    ``L`` the farthest any vertex is from a support, so the cloth hangs about
-    this strain long whatever its size and mesh: 34-57 N/m on default garments,
-    4.4 N/m on a Cusick specimen's 6 cm overhang. Cloth hung too soft comes out
-    stretched and must contract under the real material, which Style3D does
-    slowly out of plane; too stiff, it does not fall. Measured (issue 12): the
-    Cusick test then gives DC 22 % (chiffon-like bend) to 82 % (denim-like),
-    6-9 folds, within 0.9 points at half the time step at both ends; default
-    drapes continued 0.5 s at a quarter step move 4.2 / 10.6 mm (skirts, median
-    mean / p95), 4.3 / 8.1 (shirts), 2.3 / 5.4 (kimonos), with the stricter static
-    rule (``settle_mean_speed=0.005, settle_motion_m=0.002, max_frames=240``)."""
-    drape_frames: int = 60
-    """Frames of the soft drape phase (1 s at the default 60 frames per second)."""
-    drape_hold_frames: int = 0
-    """Frames of the real material with the supports still held, between the soft
-    phase and the release: soft cloth that hung stretched contracts while its
-    supports cannot slide. Measured (default skirt, seed 0, 0.5 s quarter-step
-    continuation, mean / p95): 6 frames after a 60-frame fall at 10 N/m 7.4 /
-    18.7 mm (13.4 / 29.2 for the earlier 10 N/m, 30-frame recipe), after one at 30 N/m 7.9 / 16.5
-    (5.5 / 12.9 without), so it is off by default."""
-    relax_stretch: float | None = None
-    """Stretch stiffness of a relax phase between the soft fall and the real
-    material, N/m (None: no such phase): the cloth, free, settles at this
-    stiffness (stretch and shear scaled as in the soft phase) for up to
-    :attr:`relax_frames` frames or until static. Style3D's matrix slows the
-    out-of-plane creep towards equilibrium in proportion to the membrane
-    stiffness, while the last few per cent of in-plane contraction left for the
-    real material is what its matrix handles well. Measured (default skirt,
-    seed 0, as :attr:`drape_hold_frames`): 100 N/m for up to 40 frames 9.2 /
-    22.9 mm, so it is off by default."""
-    relax_frames: int = 0
-    """Most frames of the relax phase."""
-    equilibrium_frames: int = 3
-    """Frames of the equilibrium check (0: none): the end state is continued with
-    the same model and material at a quarter of the time step
-    (:data:`EQUILIBRIUM_STEP_DIVISOR`) and its displacement is reported in the
-    quality figures (``equilibrium_mean_m``, ``equilibrium_p95_m``), which
-    :class:`~garment_ops.drape.result.Tolerances` gate (5 / 15 mm): a drape that
-    still moves is ``not_static``. The returned drape is the end state before the
-    check. 0 turns the check and its gate off."""
-
-    def __post_init__(self) -> None:
-        check_settings(self)
-
-    def gentler(self) -> "DrapeSettings":
-        """The retry setting: half the time step, two more iterations, longer budget."""
-        return replace(
-            self,
-            substeps=self.substeps * 2,
-            iterations=self.iterations + 1,
-            self_collision=True,
-            budget_s=self.budget_s * 1.5,
-            max_frames=int(self.max_frames * 1.5),
-        )
-
-
-EQUILIBRIUM_STEP_DIVISOR = 4
-"""The equilibrium check runs at dt / EQUILIBRIUM_STEP_DIVISOR."""
-
-WALL_FACTOR = 4.0
-"""An attempt stops by the wall clock at WALL_FACTOR x its CPU budget + WALL_SLACK_S."""
-WALL_SLACK_S = 30.0
-
-SETTING_RANGES: dict = {
-    # name: (type, low, high, low excluded); type "int", "float", "bool" or "float?" (a number or None)
-    "fps": ("float", 1.0, 10_000.0, False),
-    "substeps": ("int", 1, 10_000, False),
-    "iterations": ("int", 1, 1_000, False),
-    "linear_iterations": ("int", 1, 1_000, False),
-    "min_frames": ("int", 0, 1_000_000, False),
-    "max_frames": ("int", 1, 1_000_000, False),
-    "settle_window": ("int", 1, 10_000, False),
-    "settle_mean_speed": ("float", 0.0, 100.0, True),
-    "settle_motion_m": ("float", 0.0, 10.0, True),
-    "budget_s": ("float", 0.0, 1.0e6, True),
-    "gap_m": ("float", 0.0, 1.0, False),
-    "placement_clearance_m": ("float", 0.0, 0.5, False),
-    "contact_ke": ("float", 0.0, 1.0e9, True),
-    "contact_kd": ("float", 0.0, 1.0e6, False),
-    "contact_mu": ("float", 0.0, 10.0, False),
-    "contact_gap_m": ("float", 0.0, 1.0, False),
-    "particle_radius_m": ("float", 0.0, 0.1, True),
-    "collide_every_step": ("bool", None, None, False),
-    "self_collision": ("bool", None, None, False),
-    "sew_stiffness": ("float", 0.0, 10.0, True),
-    "sew_damping": ("float", 0.0, 10.0, False),
-    "sew_speed": ("float", 0.0, 100.0, True),
-    "sew_close_m": ("float", 0.0, 1.0, True),
-    "sew_max_frames": ("int", 0, 1_000_000, False),
-    "drape_strain": ("float?", 0.0, 1.0, True),
-    "drape_stretch": ("float?", 0.0, 1.0e6, True),
-    "drape_frames": ("int", 0, 1_000_000, False),
-    "drape_hold_frames": ("int", 0, 1_000_000, False),
-    "relax_stretch": ("float?", 0.0, 1.0e6, True),
-    "relax_frames": ("int", 0, 1_000_000, False),
-    "equilibrium_frames": ("int", 0, 1_000_000, False),
-}
-"""Type and range of every :class:`DrapeSettings` field (a build config's ``drape``
-overrides are checked against it; a test keeps it complete)."""
-
-
-def check_settings(s) -> None:
-    """Raise :class:`~garment_ops.errors.ParameterError` naming the first field of
-    ``s`` (a DrapeSettings) of the wrong type or out of its range."""
-    from garment_ops.errors import ParameterError
-    from garment_ops.limits import check_number, clip
-
-    for f in dataclasses.fields(s):
-        kind, low, high, low_open = SETTING_RANGES[f.name]
-        v = getattr(s, f.name)
-        what = f"drape setting {f.name}"
-        if kind == "bool":
-            if not isinstance(v, bool):
-                raise ParameterError(f"{what} must be true or false, got {clip(v)}")
-        elif kind == "float?" and v is None:
-            continue
-        else:
-            check_number(v, what, low, high, low_open=low_open, integer=kind == "int")
-    if s.min_frames > s.max_frames:
-        raise ParameterError(f"drape setting min_frames ({s.min_frames}) must not exceed max_frames ({s.max_frames})")
-
-
-def settings_with(overrides, base=None) -> "DrapeSettings":
-    """``base`` (default DrapeSettings()) with ``overrides`` {field: value}: unknown
-    names, wrong types and values out of range are a ParameterError."""
-    from garment_ops.errors import ParameterError
-    from garment_ops.limits import echo_names
-
-    base = base or DrapeSettings()
-    known = {f.name for f in dataclasses.fields(DrapeSettings)}
-    bad = [k for k in overrides if k not in known]
-    if bad:
-        raise ParameterError(f"unknown drape setting(s) {echo_names(bad)}; known: {', '.join(sorted(known))}")
-    return replace(base, **dict(overrides))
-
-
-def _body_arrays(body) -> tuple[np.ndarray, np.ndarray]:
-    """(verts (k, 3) float64, faces (f, 3) int64) of a body, validated."""
-    try:
-        v = np.asarray(body.verts, dtype=np.float64)
-        f = np.asarray(body.faces, dtype=np.int64)
-    except (AttributeError, TypeError, ValueError) as exc:
-        raise MeshError(f"body has no usable verts/faces arrays: {exc}") from exc
-    if v.ndim != 2 or v.shape[1] != 3 or len(v) < 4:
-        raise MeshError(f"body verts must be (k, 3) with k >= 4, got {v.shape}")
-    if f.ndim != 2 or f.shape[1] != 3 or len(f) < 4:
-        raise MeshError(f"body faces must be (f, 3) with f >= 4, got {f.shape}")
-    if not np.all(np.isfinite(v)):
-        raise MeshError("body verts contain NaN or inf")
-    if f.min() < 0 or f.max() >= len(v):
-        raise MeshError("body faces index vertices that do not exist")
-    from garment_ops.io import check_mesh
-
-    v, f = check_mesh(v, f, "body")  # the one mesh rule: bounded coordinates, not degenerate
-    area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
-    if area.sum() <= 1e-6:
-        raise MeshError("body mesh has no area")
-    if np.ptp(v, axis=0).max() > 5.0:
-        raise MeshError("body mesh is larger than 5 m: not a body in metres")
-    return v, f
-
-
-def _collision_mesh(body, verts: np.ndarray, faces: np.ndarray, target_faces: int = 8000) -> tuple[np.ndarray, np.ndarray]:
-    """The body's own collision proxy when it has one, else a decimated copy."""
-    try:
-        from garment_ops.body import Body, collision_proxy
-    except ImportError:  # pragma: no cover - the body package is part of the core
-        Body = collision_proxy = None
-    if Body is not None and isinstance(body, Body):
-        try:
-            cv, cf = collision_proxy(body)
-            cv, cf = np.asarray(cv, np.float64), np.asarray(cf, np.int64)
-            if np.all(np.isfinite(cv)) and cf.max() < len(cv):
-                return cv, cf
-        except (IndexError, ValueError):
-            pass
-    if len(faces) <= target_faces * 1.2:
-        return verts, faces
-    import trimesh
-
-    m = trimesh.Trimesh(verts, faces, process=False)
-    d = m.simplify_quadric_decimation(face_count=target_faces)
-    return np.asarray(d.vertices, np.float64), np.asarray(d.faces, np.int64)
-
-
-def quiet_warp() -> None:
-    """Silence Warp's load/compile messages (``wp.config.quiet`` in older Warp,
-    ``log_level`` in 1.19) and initialise it."""
-    import warp as wp
-
-    wp.config.quiet = True
-    if hasattr(wp, "LOG_WARNING"):
-        wp.config.log_level = wp.LOG_WARNING
-    wp.init()
 
 
 class Draper:
@@ -586,18 +306,7 @@ class Draper:
         trace = []
         t_check = time.perf_counter()
         if s.equilibrium_frames > 0 and not exploded and not timed_out:
-            # the equilibrium check: the same model continued at a quarter of the time step
-            sub = s.substeps * EQUILIBRIUM_STEP_DIVISOR
-            h = dt / EQUILIBRIUM_STEP_DIVISOR
-            s0, s1 = state
-            for k in range(s.equilibrium_frames):
-                s0, s1 = step_frame(solver, pipe, contacts, control, s0, s1, h, sub, s.collide_every_step)
-                d = np.linalg.norm(s0.particle_q.numpy().astype(np.float64) - q, axis=1)
-                if not np.all(np.isfinite(d)):
-                    trace.append([(k + 1) / s.fps, float("inf"), float("inf"), float("inf")])
-                    break
-                trace.append([(k + 1) / s.fps, float(d.mean()), float(np.percentile(d, 95)), float(d.max())])
-            state[0], state[1] = s0, s1
+            trace = equilibrium_trace(solver, pipe, contacts, control, state, q, s)
         check_s = time.perf_counter() - t_check
         motion = static.motion
         # placement positions in the final topology (for the anchor / sleeve figures)
@@ -633,106 +342,6 @@ class Draper:
             raw_verts=q[sewn.weld].astype(np.float32),
             check_seconds=check_s,
         )
-
-
-class SettleRule:
-    """The static rule of a settle phase, as a stop function called once per frame
-    with (positions (n, 3) metres, state): static when, after ``min_frames``, the
-    mean speed is below ``settle_mean_speed`` and no vertex moved more than
-    ``settle_motion_m`` over the last ``settle_window`` frames. ``settled`` says
-    whether it fired; ``motion`` is the largest displacement over the window so far."""
-
-    def __init__(self, s: DrapeSettings, x_start: np.ndarray):
-        self.s = s
-        self.window = [x_start]
-        self.frames = 0
-        self.settled = False
-
-    @property
-    def motion(self) -> float:
-        if len(self.window) < 2:
-            return float("inf")
-        return float(np.linalg.norm(self.window[-1] - self.window[0], axis=1).max())
-
-    def __call__(self, q: np.ndarray, st) -> bool:
-        s = self.s
-        self.frames += 1
-        self.window.append(q)
-        if len(self.window) > s.settle_window + 1:
-            self.window.pop(0)
-        if self.frames >= s.min_frames and len(self.window) == s.settle_window + 1:
-            if np.linalg.norm(st.particle_qd.numpy(), axis=1).mean() < s.settle_mean_speed and self.motion < s.settle_motion_m:
-                self.settled = True
-        return self.settled
-
-
-def step_frame(solver, pipe, contacts, control, s0, s1, dt: float, substeps: int, collide_every_step: bool,
-               after_step=None):
-    """One frame of ``substeps`` solver steps of ``dt`` seconds from state ``s0``
-    (body collision before the first or every step, the self-collision broad phase
-    once); ``after_step(state)`` runs after each step. Returns the (current, spare) states."""
-    if isinstance(solver.collision, _BroadPhasePerFrame):
-        solver.collision.stale = True
-    for j in range(substeps):
-        if j == 0 or collide_every_step:
-            pipe.collide(s0, contacts)
-        s0.clear_forces()
-        solver.step(s0, s1, control, contacts, dt)
-        s0, s1 = s1, s0
-        if after_step is not None:
-            after_step(s0)
-    return s0, s1
-
-
-class _BroadPhasePerFrame:
-    """Style3D's self-collision handler with its broad phase (BVH refit and
-    candidate queries, ~45 % of a step on a 2.4k-vertex shirt) run once per
-    frame instead of every solver step; narrow phase and forces still every
-    iteration. ``SolverStyle3D.collision`` is the solver's documented
-    replaceable handler; this delegates everything else to it."""
-
-    def __init__(self, inner):
-        self._inner = inner
-        self.stale = True
-
-    def __getattr__(self, name):
-        return getattr(self._inner, name)
-
-    def frame_begin(self, particle_q, particle_qd, dt):
-        if self.stale:
-            self._inner.frame_begin(particle_q, particle_qd, dt)
-            self.stale = False
-
-
-def soft_stretch(s: DrapeSettings, x: np.ndarray, pins: np.ndarray, density: float | None = None) -> float | None:
-    """Stretch stiffness of the soft drape phase, N/m: ``s.drape_stretch`` when
-    set, else ``rho * g * L / s.drape_strain`` with ``rho`` the areal density
-    ``density`` kg/m^2 (default the mapping's), ``L`` the largest distance,
-    metres, of a vertex of ``x`` (n, 3, z up) from the nearest support ``pins``
-    (indices; none: from the highest vertex). None when neither is set."""
-    if s.drape_stretch is not None:
-        return float(s.drape_stretch)
-    if s.drape_strain is None:
-        return None
-    from scipy.spatial import cKDTree
-
-    from .stiffness import DENSITY
-
-    x = np.asarray(x, np.float64)
-    anchors = x[pins] if len(pins) else x[[int(np.argmax(x[:, 2]))]]
-    hang = float(cKDTree(anchors).query(x)[0].max())
-    rho = DENSITY if density is None else float(density)
-    return rho * 9.81 * max(hang, 0.01) / float(s.drape_strain)
-
-
-def _soft_material(material, stretch: float | None):
-    """The material of the soft drape phase: stretch (and shear, in the same
-    proportion) lowered to ``stretch`` N/m; None when there is no such phase
-    (``stretch`` None or not below the material's own)."""
-    if stretch is None or float(material.stretch) <= stretch:
-        return None
-    f = stretch / float(material.stretch)
-    return replace(material, stretch=float(stretch), shear=float(material.shear) * f)
 
 
 def _tiny_scene():

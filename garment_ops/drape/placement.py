@@ -608,7 +608,7 @@ SUPPORT_STITCHES = ("shoulder_left", "shoulder_right")
 
 def support_vertices(sample, sewn: SewnMesh) -> np.ndarray:
     """(nw,) bool: the simulation vertices a garment hangs from, held in place
-    during the soft drape phase (:class:`~garment_ops.drape.draper.DrapeSettings`).
+    during the soft drape phase (:class:`~garment_ops.drape.settings.DrapeSettings`).
 
     A skirt hangs from its waistband (every vertex of a panel with role
     ``band``); shirts and kimonos from their shoulder seams. A pattern with
