@@ -1,5 +1,6 @@
-"""Reading user files (``--params`` JSON, build configs) totally: every way a
-file can be bad ends in one :class:`~garment_ops.errors.GarmentError`.
+"""Reading user files (``--params`` JSON, build configs) and typed-in values
+(``--betas`` text) totally: every way an input can be bad ends in one
+:class:`~garment_ops.errors.GarmentError`.
 
 Size, encoding, syntax and nesting depth are checked here, so no caller sees a
 ``UnicodeDecodeError``, a ``RecursionError`` or a 3 MB error message.
@@ -11,7 +12,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from garment_ops.errors import GarmentError
+from garment_ops.errors import GarmentError, ParameterError
 from garment_ops.limits import MAX_JSON_BYTES, MAX_JSON_DEPTH
 
 
@@ -92,3 +93,26 @@ def parse_yaml(text: str, what: str, source: str = "") -> Any:
     except RecursionError:
         raise GarmentError(f"{what}:{where} nested deeper than {MAX_JSON_DEPTH} levels") from None
     return check_depth(data, what)
+
+
+def parse_betas(text: str) -> list[float]:
+    """'b1,...,b10' -> list of floats (validated later); ParameterError on junk."""
+    parts = [s.strip() for s in text.split(",") if s.strip()]
+    values = []
+    for i, s in enumerate(parts):
+        try:
+            values.append(float(s))
+        except ValueError:
+            raise ParameterError(f"--betas: value {i} ({s!r}) is not a number") from None
+    return values
+
+
+def betas_from_text(text: str):
+    """'b1,...,b10' -> validated betas, (10,) float64 (within the body model's bounds);
+    ParameterError naming ``--betas`` on junk, a wrong count or a value out of bounds."""
+    from garment_ops.body import NUM_BETAS, validate_betas
+
+    values = parse_betas(text)
+    if len(values) != NUM_BETAS:
+        raise ParameterError(f"--betas: expected {NUM_BETAS} comma-separated values, got {len(values)}")
+    return validate_betas(values)

@@ -91,7 +91,7 @@ def parse_bodies(to_betas: list[str] | None, seeds: str | None):
     import numpy as np
 
     from garment_ops.body import NUM_BETAS, sample_betas, validate_betas
-    from garment_ops.cli.body import parse_betas
+    from garment_ops.inputs import parse_betas
     from garment_ops.limits import check_seed
 
     if bool(to_betas) == bool(seeds):
@@ -125,14 +125,11 @@ def parse_bodies(to_betas: list[str] | None, seeds: str | None):
 def source_betas(arg: list[str] | None, from_file):
     import numpy as np
 
-    from garment_ops.body import NUM_BETAS, validate_betas
-    from garment_ops.cli.body import parse_betas
+    from garment_ops.body import validate_betas
+    from garment_ops.inputs import betas_from_text
 
     if arg is not None:
-        values = parse_betas(",".join(arg))
-        if len(values) != NUM_BETAS:
-            raise ParameterError(f"--betas: expected {NUM_BETAS} comma-separated values, got {len(values)}")
-        return validate_betas(values)
+        return betas_from_text(",".join(arg))
     if from_file is None:
         raise ParameterError("give --betas (the body the design was made for); the --params file holds none")
     try:
@@ -247,15 +244,16 @@ def retarget_from_args(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from garment_ops.cli import Parser, _fail
+    from garment_ops.limits import one_line
 
-    p = Parser(prog="python -m workflows.retarget", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m workflows.retarget", description=__doc__.splitlines()[0])
     add_retarget_args(p)
     args = p.parse_args(argv)
     try:
         return retarget_from_args(args)
     except GarmentError as exc:
-        return _fail("retarget", str(exc))
+        print(f"retarget: error: {one_line(str(exc))}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

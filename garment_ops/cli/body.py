@@ -35,23 +35,12 @@ def register(subparsers) -> None:
     p.set_defaults(handler=run)
 
 
-def parse_betas(text: str) -> list[float]:
-    """'b1,...,b10' -> list of floats (validated later); ParameterError on junk."""
-    parts = [s.strip() for s in text.split(",") if s.strip()]
-    values = []
-    for i, s in enumerate(parts):
-        try:
-            values.append(float(s))
-        except ValueError:
-            raise ParameterError(f"--betas: value {i} ({s!r}) is not a number") from None
-    return values
-
-
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from garment_ops.body import NUM_BETAS, make_body, measure, sample_betas, validate_betas
     from garment_ops.cli import emit
+    from garment_ops.inputs import parse_betas
     from garment_ops.io import write_obj
 
     if args.betas is not None:

@@ -73,15 +73,12 @@ def body_from_args(args: argparse.Namespace):
     """The Body chosen by --betas / --body-seed (the mean body by default)."""
     import numpy as np
 
-    from garment_ops.body import NUM_BETAS, make_body, sample_betas, validate_betas
-    from garment_ops.cli.body import parse_betas
+    from garment_ops.body import make_body, sample_betas
+    from garment_ops.inputs import betas_from_text
 
     if getattr(args, "betas", None) is not None:
         raw = args.betas if isinstance(args.betas, str) else ",".join(args.betas)
-        values = parse_betas(raw)
-        if len(values) != NUM_BETAS:
-            raise ParameterError(f"--betas: expected {NUM_BETAS} comma-separated values, got {len(values)}")
-        return make_body(validate_betas(values))
+        return make_body(betas_from_text(raw))
     if getattr(args, "body_seed", None) is not None:
         return make_body(sample_betas(np.random.default_rng(args.body_seed)))
     return make_body(None)
