@@ -422,6 +422,23 @@ def test_info_warns_about_a_missing_group(d, tmp_path):
     assert "warning: the store lists kimono but has no kimono group" in out
 
 
+def test_info_warns_about_a_group_only_its_config_lists(d, tmp_path):
+    store = tmp_path / "configonly.zarr"
+    shutil.copytree(d / "good.zarr", store)
+    zj = store / "zarr.json"
+    meta = json.loads(zj.read_text())
+    meta["attributes"]["config"]["garment_types"] = ["skirt", "shirt", "kimono"]
+    zj.write_text(json.dumps(meta))
+    code, out, err, _, _ = run_cli(["dataset", "info", str(store)], str(tmp_path))
+    assert code == 0, err
+    missing = [ln for ln in out.splitlines() if ln.startswith("warning:") and ln.endswith("group")]
+    assert missing == ["warning: the store's config lists shirt but has no shirt group",
+                       "warning: the store's config lists kimono but has no kimono group"], out
+    code, out, err, _, _ = run_cli(["dataset", "info", str(store), "--json"], str(tmp_path))
+    assert code == 0, err
+    assert json.loads(out)["problems"][:2] == [w.removeprefix("warning: ") for w in missing]
+
+
 def test_the_prebuilt_store_is_still_read(tmp_path):
     shared = Path(__file__).resolve().parents[2] / "shared" / "datasets" / "train-v1.zarr"  # ../shared beside the repo
     if not shared.exists():

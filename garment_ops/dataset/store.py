@@ -489,9 +489,12 @@ def summary(url: str, storage_options: dict | None = None, with_size: bool = Tru
     out: dict = {"store": url, "schema_version": attrs.get("schema_version"), "code_version": attrs.get("code_version"),
                  "seed": cfg.get("seed"), "resolution": cfg.get("resolution"), "types": {}, "problems": []}
     totals = {"samples": 0, "ok": 0, "failed": 0, "pending": 0, "unreadable": 0}
-    for t in attrs["identity"]["garment_types"]:
+    listed = list(attrs["identity"]["garment_types"])
+    config_only = [t for t in cfg.get("garment_types") or [] if isinstance(t, str) and t not in listed]
+    for t in listed + config_only:
         if t not in root:
-            out["problems"].append(f"the store lists {t} but has no {t} group")
+            whose = "the store's config lists" if t in config_only else "the store lists"
+            out["problems"].append(f"{whose} {t} but has no {t} group")
             continue
         try:
             grp = root[t]
