@@ -96,3 +96,25 @@ def test_bad_inputs_give_one_clear_line(tmp_path):
     ):
         assert_clean_error(garment(*args))
     assert not out.exists()
+
+
+def test_non_manifold_mesh_renders_with_one_warning(tmp_path):
+    import trimesh
+
+    v, f = skirt(seed=5)
+    a, b = f[0, 0], f[0, 1]  # a fin on the first face's edge: three faces share (a, b)
+    v = np.vstack([v, v[a] + np.cross(v[b] - v[a], [0.0, 0.0, 1.0])])
+    f = np.vstack([f, [[a, b, len(v) - 1]]])
+    mesh, out = tmp_path / "fin.obj", tmp_path / "fin.png"
+    trimesh.Trimesh(v, f, process=False).export(mesh)
+    res = garment("render", mesh, "--out", out, "--json")
+    assert res.returncode == 0, res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "warning" in lines[0] and "1 non-manifold edge " in lines[0], res.stderr
+    assert json.loads(res.stdout)["non_manifold_edges"] == 1 and out.exists()
+    assert "wrote" in garment("render", mesh, "--out", out).stdout
+
+
+def test_manifold_mesh_renders_without_warning(mesh_path, tmp_path):
+    res = garment("render", mesh_path, "--out", tmp_path / "s.png", "--json")
+    assert res.returncode == 0 and res.stderr == "" and json.loads(res.stdout)["non_manifold_edges"] == 0

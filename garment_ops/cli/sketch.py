@@ -21,7 +21,11 @@ def register(subparsers) -> None:
     )
     sub = p.add_subparsers(dest="sketch_command", metavar="SUBCOMMAND", required=True)
 
-    r = sub.add_parser("render", help="render a triangle mesh (e.g. drape.obj) as a sketch PNG")
+    r = sub.add_parser(
+        "render", help="render a triangle mesh (e.g. drape.obj) as a sketch PNG",
+        description="Render a triangle mesh as a sketch PNG. A mesh with non-manifold edges (an edge shared by "
+        "three or more faces) is still rendered, with one warning line on stderr naming how many there are: "
+        "contours along such edges may be missing or doubled.")
     r.add_argument("mesh", type=Path, metavar="MESH", help="triangle mesh (OBJ, PLY, STL, ...), z up, front facing -y")
     r.add_argument("--out", type=Path, required=True, help="output PNG")
     r.add_argument("--augment", type=seed_arg, default=None, metavar="SEED", help="seeded hand-made look")
@@ -60,11 +64,18 @@ def _load_mesh(path: Path):
 
 
 def _render(args: argparse.Namespace) -> int:
+    import sys
+
     from garment_ops.cli import emit
     from garment_ops.sketch import extract_strokes, render_sketch, save_png
+    from garment_ops.sketch.contours import non_manifold_edges
 
     config = _config(args)
     verts, faces = _load_mesh(args.mesh)
+    bad = non_manifold_edges(faces, len(verts))
+    if bad:
+        print(f"garment sketch render: warning: {args.mesh} has {bad} non-manifold edge{'s' if bad != 1 else ''} "
+              "(shared by three or more faces); contours along them may be missing or doubled", file=sys.stderr)
     img = render_sketch(verts, faces, config, augment_seed=args.augment)
     save_png(img, args.out)
     ink = float((1.0 - img).sum() / img.size)
@@ -76,6 +87,7 @@ def _render(args: argparse.Namespace) -> int:
         "size": config.size,
         "augment_seed": args.augment,
         "ink_fraction": round(ink, 5),
+        "non_manifold_edges": bad,
     }
     if args.augment is None:
         kinds = {}

@@ -73,6 +73,12 @@ def mesh_edges(faces: np.ndarray, n_verts: int) -> MeshEdges:
     return MeshEdges(edges=edges, face_edge=face_edge, count=count, edge_face=edge_face)
 
 
+def non_manifold_edges(faces: np.ndarray, n_verts: int) -> int:
+    """How many edges of ``faces`` (m, 3) are shared by three or more faces (a
+    contour along such an edge is ill-defined: which two faces does it separate?)."""
+    return int((mesh_edges(np.asarray(faces, np.int64), n_verts).count > 2).sum())
+
+
 def zero_set(verts: np.ndarray, faces: np.ndarray, medges: MeshEdges, f: np.ndarray, mask: np.ndarray | None = None) -> Segments:
     """Segments of the zero set of the per-vertex scalar ``f`` (n,).
 
