@@ -42,6 +42,7 @@ def write_synthetic_store(url: str, counts: dict, *, seed: int = 3, test_fractio
     second per sample. The shape is a smooth function of (G, B), so it is learnable; the
     material does not change it. ``failed_every`` k marks every k-th sample failed."""
     from garment_ops.dataset import store as S
+    from garment_ops.dataset.samples import SampleRecord, write_sample
     from garment_ops.dataset.config import from_dict
     from garment_ops.dataset.specs import make_spec
     from garment_ops.drape.placement import place, sew, weld_output
@@ -60,14 +61,14 @@ def write_synthetic_store(url: str, counts: dict, *, seed: int = 3, test_fractio
         for i in range(n):
             spec = make_spec(cfg, t, i)
             if all_failed or i >= k or (failed_every and i % failed_every == failed_every - 1):
-                S.write_sample(grp, i, S.SampleRecord(S.FAILED, "penetration", spec.seed))
+                write_sample(grp, i, SampleRecord(S.FAILED, "penetration", spec.seed))
                 continue
             sewn = sew(spec.sample)
             x, _ = place(spec.sample, sewn, spec.body.verts)
             verts, _ = weld_output(sewn, x)
             faces = np.asarray(spec.sample.mesh.faces)
             sk = np.stack([render_sketch(verts, faces, scfg, augment_seed=a) for a in spec.augment_seeds])
-            S.write_sample(grp, i, S.SampleRecord(
+            write_sample(grp, i, SampleRecord(
                 S.OK, "", spec.seed, P.to_vector(spec.sample.params), P.to_vector(spec.sample.material), spec.betas,
                 verts.astype(np.float32), np.asarray(spec.sample.mesh.uv, np.float32), sk))
 

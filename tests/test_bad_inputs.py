@@ -98,6 +98,7 @@ def _fake_store(path: Path, n_ok: int = 4, n: int = 6) -> None:
     """A small real store (schema, arrays, attributes) with ``n_ok`` ok samples written by hand."""
     from garment_ops.dataset import config as C
     from garment_ops.dataset import store as S
+    from garment_ops.dataset.samples import SampleRecord, bump_sim_count, write_sample
 
     cfg = C.from_dict({"garment_types": ["skirt"], "samples_per_type": n, "resolution": "coarse",
                        "sketches_per_drape": 2, "sketch_size": 64, "store": str(path)})
@@ -106,10 +107,10 @@ def _fake_store(path: Path, n_ok: int = 4, n: int = 6) -> None:
     v = grp.attrs["n_vertices"]
     rng = np.random.default_rng(0)
     for i in range(n_ok):
-        S.write_sample(grp, i, S.SampleRecord(
+        write_sample(grp, i, SampleRecord(
             S.OK, "", 100 + i, params=np.full(11, 0.5), material=np.array([500.0, 1e-5, 50.0]), betas=np.zeros(10),
             verts=rng.random((v, 3)), uv=rng.random((v, 2)), sketches=rng.random((2, 64, 64)), stats={}))
-        S.bump_sim_count(grp, i)
+        bump_sim_count(grp, i)
 
 
 @pytest.fixture(scope="module")

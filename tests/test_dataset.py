@@ -12,6 +12,8 @@ pytest.importorskip("zarr")
 from garment_ops.dataset import config as C  # noqa: E402
 from garment_ops.dataset import specs as SP  # noqa: E402
 from garment_ops.dataset import store as S  # noqa: E402
+from garment_ops.dataset.info import summary  # noqa: E402
+from garment_ops.dataset.samples import SampleRecord, write_sample  # noqa: E402
 from garment_ops.errors import GarmentError  # noqa: E402
 from garment_ops.patterns import Material, sample_params  # noqa: E402
 from garment_ops.patterns import params as P  # noqa: E402
@@ -122,7 +124,7 @@ def test_store_grows_and_refuses_another_config(tmp_path):
     cfg = _cfg(tmp_path)
     S.prepare(cfg, cfg.store, "v")
     grp = S.open_root(cfg.store, "r+")["skirt"]
-    S.write_sample(grp, 1, S.SampleRecord(S.FAILED, "timeout", 42, stats={"frames": 7}))
+    write_sample(grp, 1, SampleRecord(S.FAILED, "timeout", 42, stats={"frames": 7}))
     assert S.prepare(cfg.replace(samples_per_type=5), cfg.store, "v") == {"skirt": 3}
     grp = S.open_root(cfg.store)["skirt"]
     assert grp["status"].shape == (5,) and grp["verts"].shape[0] == 5
@@ -131,6 +133,6 @@ def test_store_grows_and_refuses_another_config(tmp_path):
     assert np.array_equal(grp["split"][:], SP.splits(cfg.seed, "skirt", 0, 5, cfg.test_fraction))
     with pytest.raises(GarmentError, match="seed"):
         S.prepare(cfg.replace(seed=7), cfg.store, "v")
-    info = S.summary(cfg.store)
+    info = summary(cfg.store)
     assert info["types"]["skirt"]["failed"] == 1 and info["types"]["skirt"]["failure_reasons"] == {"timeout": 1}
     assert info["totals"]["pending"] == 4 and info["bytes"] > 0

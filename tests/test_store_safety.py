@@ -26,6 +26,7 @@ import pytest
 
 from garment_ops.dataset import lease as L
 from garment_ops.dataset import store as S
+from garment_ops.dataset.info import summary
 from garment_ops.dataset.verify import verify
 
 from test_bad_inputs import _fake_store, run_cli
@@ -178,7 +179,7 @@ def test_verify_repair_recreates_a_missing_group(tmp_path):
     r = verify(str(store))
     assert r.problems == ["the skirt group is missing"]
     verify(str(store), repair=True)
-    s = S.summary(str(store))
+    s = summary(str(store))
     assert s["types"]["skirt"]["pending"] == 6 and not s["problems"]
 
 

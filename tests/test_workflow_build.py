@@ -31,6 +31,7 @@ pytest.importorskip("newton")
 from conftest import ctrl_c_default  # noqa: E402
 from garment_ops.dataset import config as C  # noqa: E402
 from garment_ops.dataset import store as S  # noqa: E402
+from garment_ops.dataset.samples import read_sample  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 TINY = REPO / "configs" / "tiny.yaml"
@@ -144,7 +145,7 @@ def test_store_reads_back_with_schema_and_attributes(tiny_build):
         assert grp["params"].shape == (cfg.samples_per_type, len(grp.attrs["param_names"]))
         for name in S.TASK_ARRAYS:
             assert grp[name].chunks[0] == 1
-        rec = S.read_sample(cfg.store, t, 0)
+        rec = read_sample(cfg.store, t, 0)
         assert rec["status"] in ("ok", "failed") and rec["seed"] == int(grp["seed"][0])
         assert set(rec["params"]) == set(grp.attrs["param_names"])
 

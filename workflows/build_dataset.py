@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from garment_ops.dataset import store as S
+from garment_ops.dataset.info import summary as store_summary
 from garment_ops.dataset.config import BuildConfig, load_config
 from garment_ops.errors import GarmentError
 
@@ -380,9 +381,10 @@ def _run_build(config: BuildConfig, url: str, lease, *, address: str | None, tty
     def record_failure(t: str, i: int, reason: str) -> None:
         grp = root[t]
         if int(grp["status"][i]) == S.PENDING:
+            from garment_ops.dataset.samples import SampleRecord, write_sample
             from garment_ops.dataset.specs import sample_seed
 
-            S.write_sample(grp, i, S.SampleRecord(S.FAILED, reason, sample_seed(config.seed, t, i)))
+            write_sample(grp, i, SampleRecord(S.FAILED, reason, sample_seed(config.seed, t, i)))
         report.failed += 1
         report.reasons[reason] = report.reasons.get(reason, 0) + 1
         progress.update("failed", reason)
@@ -470,7 +472,7 @@ def _run_build(config: BuildConfig, url: str, lease, *, address: str | None, tty
         except GarmentError:  # lost: the store is another driver's now; write nothing more
             owned = False
         if owned:
-            report.summary = S.summary(url, config.storage_options, with_size=True)
+            report.summary = store_summary(url, config.storage_options, with_size=True)
             S.add_build_record(url, {
                 "status": report.status, "started_at": time.time() - report.wall_s, "wall_s": report.wall_s,
                 "ok": report.ok, "failed": report.failed, "code_version": version, "mlflow_run_id": tracker.run_id,

@@ -61,11 +61,12 @@ def run_build(args: argparse.Namespace) -> int:
 def run_info(args: argparse.Namespace) -> int:
     from garment_ops.cli import emit
     from garment_ops.dataset import store as S
+    from garment_ops.dataset.info import summary
     from workflows.build_dataset import format_summary
 
     from garment_ops.dataset.lease import describe, holder_of
 
-    s = S.summary(args.store)
+    s = summary(args.store)
     root = S.open_root(args.store, "r")
     s["config"] = dict(root.attrs).get("config", {})
     s["builds"] = dict(root.attrs).get("builds", [])[-5:]

@@ -10,10 +10,9 @@ Pure: no Ray and no MLflow here (``workflows/build_dataset.py`` runs builds on R
 
 from .config import TYPES, BodySampling, BuildConfig, from_dict, load_config
 from .specs import SampleSpec, augment_seeds, make_spec, sample_seed, split_of, splits
-from .store import (
-    FAILED, OK, PENDING, SCHEMA, SCHEMA_VERSION, STATUS_NAMES, SampleRecord, open_root, prepare, read_sample,
-    reason_codes, summary, write_sample,
-)
+from .info import summary
+from .samples import SampleRecord, read_sample, write_sample
+from .store import FAILED, OK, PENDING, SCHEMA, SCHEMA_VERSION, STATUS_NAMES, open_root, prepare, reason_codes
 
 __all__ = [
     "TYPES", "BodySampling", "BuildConfig", "from_dict", "load_config", "SampleSpec", "augment_seeds", "make_spec",

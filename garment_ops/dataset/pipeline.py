@@ -15,6 +15,7 @@ import numpy as np
 from garment_ops.errors import GarmentError
 
 from . import store as S
+from .samples import SampleRecord, bump_sim_count, mark_started, quality_stats, write_sample
 from .config import BuildConfig
 from .specs import make_spec, sample_seed
 
@@ -40,25 +41,25 @@ def build_sample(config: BuildConfig, draper, grp, garment_type: str, index: int
     if current != S.PENDING:  # finished before (a retried task whose first try got this far)
         return {"garment_type": garment_type, "index": index, "status": S.STATUS_NAMES[current], "skipped": True,
                 "reason": None, "seconds": {}}
-    S.mark_started(grp, index)
+    mark_started(grp, index)
     stats: dict = {}
     seconds: dict = {}
     t0 = time.perf_counter()
     try:
         spec = make_spec(config, garment_type, index)
     except GarmentError as exc:
-        rec = S.SampleRecord(S.FAILED, "pattern_error", sample_seed(config.seed, garment_type, index), stats=stats)
-        S.write_sample(grp, index, rec)
+        rec = SampleRecord(S.FAILED, "pattern_error", sample_seed(config.seed, garment_type, index), stats=stats)
+        write_sample(grp, index, rec)
         return {"garment_type": garment_type, "index": index, "status": "failed", "reason": "pattern_error",
                 "message": str(exc), "seconds": {"total": time.perf_counter() - t_start}}
     seconds["spec"] = stats["spec_seconds"] = time.perf_counter() - t0
 
     result = draper.drape(spec.sample, spec.body, settings=drape_settings(config), retry=config.retry_gentler)
-    S.bump_sim_count(grp, index)
+    bump_sim_count(grp, index)
     seconds["drape"] = stats["drape_seconds"] = result.seconds
     seconds["compile"] = stats["compile_seconds"] = result.compile_seconds
     stats.update(frames=result.frames, attempts=result.attempts, sim_time_s=result.sim_time_s)
-    stats.update(S.quality_stats(result.quality))
+    stats.update(quality_stats(result.quality))
     status, reason = (S.OK, "") if result.ok else (S.FAILED, result.reason or "task_error")
 
     sketches = None
@@ -75,13 +76,13 @@ def build_sample(config: BuildConfig, draper, grp, garment_type: str, index: int
         status, reason = S.FAILED, "exploded"
     seconds["sketch"] = stats["sketch_seconds"] = time.perf_counter() - t0
 
-    rec = S.SampleRecord(
+    rec = SampleRecord(
         status=status, reason=reason, seed=spec.seed,
         params=P.to_vector(spec.sample.params), material=P.to_vector(spec.sample.material),
         betas=spec.betas, verts=result.verts, uv=np.asarray(spec.sample.mesh.uv, np.float32),
         sketches=sketches, stats=stats,
     )
-    seconds["write"] = S.write_sample(grp, index, rec)
+    seconds["write"] = write_sample(grp, index, rec)
     seconds["total"] = time.perf_counter() - t_start
     return {"garment_type": garment_type, "index": index, "status": S.STATUS_NAMES[status], "reason": reason or None,
             "seconds": seconds}

@@ -28,6 +28,7 @@ from garment_ops.errors import GarmentError
 from garment_ops.limits import VERIFY_BLOCK, one_line
 
 from . import store as S
+from .samples import OK_MUST_BE_FINITE
 
 ALL_ARRAYS = S.TASK_ARRAYS + ("split",)
 
@@ -108,7 +109,7 @@ def _check_array(grp, name: str, n: int, status: np.ndarray | None, rep: TypeRep
             continue
         # an ok sample always has these written: the fill value means a lost chunk
         ok = ok_rows[start:stop]
-        if name in S.OK_MUST_BE_FINITE:
+        if name in OK_MUST_BE_FINITE:
             flat = block.reshape(len(block), -1)
             lost = ok & ~np.all(np.isfinite(flat), axis=1)
         elif name == "sketches":
