@@ -45,7 +45,8 @@ def write_synthetic_store(url: str, counts: dict, *, seed: int = 3, test_fractio
     from garment_ops.dataset.samples import SampleRecord, write_sample
     from garment_ops.dataset.config import from_dict
     from garment_ops.dataset.specs import make_spec
-    from garment_ops.drape.placement import place, sew, weld_output
+    from garment_ops.drape.placement import place
+    from garment_ops.drape.sewing import sew, weld_output
     from garment_ops.patterns import params as P
     from garment_ops.sketch import SketchConfig, render_sketch
 

@@ -139,7 +139,8 @@ def test_flared_hem_falls_into_folds(draper, bodies):
     hem stayed at 0.55 m: Style3D's fixed matrix held it as a rigid cone.)"""
     import dataclasses
 
-    from garment_ops.drape.placement import place, sew
+    from garment_ops.drape.placement import place
+    from garment_ops.drape.sewing import sew
     from garment_ops.patterns import GARMENTS
 
     body = bodies["mean"]
@@ -159,7 +160,7 @@ def test_flared_hem_falls_into_folds(draper, bodies):
 def test_support_vertices():
     """The vertices held during the soft phase: a skirt's waistband, the shoulder
     seams of shirts and kimonos, nothing else."""
-    from garment_ops.drape.placement import sew, support_vertices
+    from garment_ops.drape.sewing import sew, support_vertices
 
     for gtype in ("skirt", "shirt", "kimono"):
         sample = make_sample(gtype, resolution="coarse")

@@ -8,13 +8,13 @@
 
 The method (builder -> model -> states -> solver):
 
-1. **Sew** (:func:`placement.sew`): the stitched vertex pairs of the pattern are
+1. **Sew** (:func:`sewing.sew`): the stitched vertex pairs of the pattern are
    welded by union-find, so the simulation mesh is one closed-up garment; every
    triangle keeps its own panel-space rest shape (Style3D's ``panel_indices``).
-   Gathered edges get a pre-gathered rest shape (:func:`placement.pregather`).
+   Gathered edges get a pre-gathered rest shape (:func:`sewing.pregather`).
    Seams whose copies lie more than 60 cm apart in the layout would be sewn by
    shrinking springs and welded after (not used by our patterns; see
-   :data:`placement.SPRING_SEAM_GAP_M`).
+   :data:`sewing.SPRING_SEAM_GAP_M`).
 2. **Place** (:func:`placement.place`): the frontal layout of the patterns
    (front panels at x = u, back panels at x = -u, z = v) gives x and z; a depth
    map of the body gives y, with front-to-back seams on the body's mid-plane and

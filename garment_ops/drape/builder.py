@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .placement import SewnMesh
+from .sewing import SewnMesh
 from .stiffness import Style3DStiffness
 
 

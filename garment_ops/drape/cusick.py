@@ -156,7 +156,7 @@ def cusick_test(material, settings=None, *, edge_m: float = 0.006, density: floa
     from .settings import EQUILIBRIUM_STEP_DIVISOR, DrapeSettings
     from .settle import SettleRule, _BroadPhasePerFrame, _soft_material, quiet_warp, soft_stretch, step_frame
     from .kernels import hold_kernel
-    from .placement import SewnMesh
+    from .sewing import SewnMesh
     from .stiffness import style3d_stiffness
 
     quiet_warp()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .placement import SewnMesh, weld_output
+from .sewing import SewnMesh, weld_output
 from .result import Quality, Tolerances
 
 

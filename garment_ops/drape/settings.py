@@ -96,7 +96,7 @@ class DrapeSettings:
     first falls for :attr:`drape_frames` frames with its stretch and shear
     scaled down (bend unchanged: the folds form under the real bending
     rigidity) while the vertices it hangs from are held
-    (:func:`~garment_ops.drape.placement.support_vertices`), then settles
+    (:func:`~garment_ops.drape.sewing.support_vertices`), then settles
     with the real material, unpinned, until static. The end state is an
     equilibrium of the real material; the soft phase is only the path to it.
 
