@@ -89,7 +89,7 @@ def main(argv=None) -> int:
     out["inference_ms"]["sketch_to_params_and_mesh"] = timed(model.from_sketch, list(sk))
     rows = list(zip(s.params, s.material, s.betas))
     out["inference_ms"]["params_to_mesh"] = timed(lambda r: model.from_params(r[0], r[1], r[2]), rows)
-    from garment_ops.learn.model import hog_features
+    from garment_ops.learn.features import hog_features
 
     out["inference_ms"]["hog_only"] = timed(lambda im: hog_features(im[None]), list(sk))
     if args.json:

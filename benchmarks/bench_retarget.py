@@ -64,7 +64,7 @@ def main(argv=None) -> int:
     from garment_ops.body import make_body, measure, sample_betas
     from garment_ops.drape import DrapeSettings, Draper
     from garment_ops.learn.data import index_store, read_samples
-    from garment_ops.learn.model import hog_features
+    from garment_ops.learn.features import hog_features
     from garment_ops.learn.retarget import DEFAULT_MAX_ITER, DEFAULT_PROXIMITY, retarget
     from garment_ops.patterns import make_sample
     from garment_ops.sketch import SketchConfig, render_sketch

@@ -20,7 +20,8 @@ from garment_ops.learn import metrics as MX  # noqa: E402
 from garment_ops.learn.config import TrainConfig, from_dict, load_config  # noqa: E402
 from garment_ops.learn.data import index_store, read_samples  # noqa: E402
 from garment_ops.learn.evaluate import Baselines, evaluate  # noqa: E402
-from garment_ops.learn.model import GarmentModel, ModelConfig, ParamSpace, fit_pca  # noqa: E402
+from garment_ops.learn.model import GarmentModel, ModelConfig, ParamSpace  # noqa: E402
+from garment_ops.learn.pca import fit_pca  # noqa: E402
 from garment_ops.learn.train import Context, fit, new_model, prepare_type, train_local  # noqa: E402
 
 torch.set_num_threads(1)

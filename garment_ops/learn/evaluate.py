@@ -22,7 +22,8 @@ from garment_ops.errors import GarmentError
 
 from . import metrics as MX
 from .data import Samples
-from .model import GarmentModel, direct_s2m, hog_features
+from .features import hog_features
+from .model import GarmentModel, direct_s2m
 from .train import FitResult, hog_distance_matrix
 
 

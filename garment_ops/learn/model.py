@@ -1,6 +1,7 @@
 """The shared shape space of one garment type, top to bottom: config, normalisation,
-PCA, sketch features, the four mappings, the Siamese style metric, and the one model
-object that holds them all (Wang et al. 2018, sections 4 and 5).
+the four mappings, the Siamese style metric, and the one model object that holds them
+all with the mesh PCA (:mod:`.pca`) and the sketch features (:mod:`.features`)
+(Wang et al. 2018, sections 4 and 5).
 
 Three domains of one garment:
 
@@ -40,12 +41,13 @@ import numpy as np
 
 from garment_ops.errors import GarmentError
 
+from .features import hog_features, sketch_inputs  # noqa: F401 - hog_features: learn/train.py imports it from here
+from .pca import MeshPCA, fit_pca  # noqa: F401 - fit_pca: likewise
+
 FEATURES = ("hog", "cnn")
 NORMS = ("batch", "layer", "none")
 MODEL_FORMAT = "garment-ops/shape-space"
 MODEL_FORMAT_VERSION = 1
-CNN_INPUT_PX = 112
-"""The CNN sees the sketch area-averaged to this side (lines stay visible, 4x cheaper)."""
 
 
 @dataclass(frozen=True)
@@ -168,107 +170,6 @@ class ParamSpace:
         sl = self.slices()
         betas = u[:, sl["betas"]] * 2.0 * self.beta_bound - self.beta_bound
         return self._value(u[:, sl["garment"]], self.param_specs), self._value(u[:, sl["material"]], self.material_specs), betas
-
-
-# ---------------------------------------------------------------- PCA of drapes
-
-
-@dataclass
-class MeshPCA:
-    """PCA of draped meshes of one type: ``coeffs = (verts.flat - mean) @ components.T``.
-
-    Fitted on the training part only. ``scale`` (metres) is the one vertex scale of the
-    type (the largest side of the training drapes' bounding box), used by the Table 1
-    metrics; ``coef_lo``/``coef_hi`` are each coefficient's range over the training part.
-    """
-
-    mean: np.ndarray
-    """(3V,) float64 metres."""
-    components: np.ndarray
-    """(k, 3V) float64, orthonormal rows."""
-    variance: np.ndarray
-    """(k,) variance of each coefficient over the training part (m^2)."""
-    explained: float
-    """Share of the training drapes' variance the k components keep."""
-    scale: float
-    coef_lo: np.ndarray
-    coef_hi: np.ndarray
-
-    @property
-    def k(self) -> int:
-        return int(self.components.shape[0])
-
-    def encode(self, verts: np.ndarray) -> np.ndarray:
-        """(n, V, 3) metres -> (n, k)."""
-        x = np.asarray(verts, np.float64).reshape(len(verts), -1)
-        return (x - self.mean) @ self.components.T
-
-    def decode(self, coeffs: np.ndarray) -> np.ndarray:
-        """(n, k) -> (n, V, 3) float32 metres."""
-        c = np.atleast_2d(np.asarray(coeffs, np.float64))
-        return (self.mean + c @ self.components).reshape(len(c), -1, 3).astype(np.float32)
-
-
-def fit_pca(verts: np.ndarray, k: int = 200) -> MeshPCA:
-    """PCA of (n, V, 3) training drapes; ``k`` is capped at n - 1 (the rank of centred data)."""
-    x = np.asarray(verts, np.float64).reshape(len(verts), -1)
-    if len(x) < 2:
-        raise GarmentError(f"a mesh PCA needs at least 2 training drapes, got {len(x)}")
-    if not np.isfinite(x).all():
-        raise GarmentError("training drapes contain NaN vertices (only ok samples can be learnt from)")
-    mean = x.mean(0)
-    xc = x - mean
-    _, s, vt = np.linalg.svd(xc, full_matrices=False)
-    k = int(min(k, len(x) - 1, vt.shape[0]))
-    var = s**2 / (len(x) - 1)
-    total = float(var.sum())
-    comps = vt[:k]
-    coef = xc @ comps.T
-    lo3 = x.reshape(len(x), -1, 3).min((0, 1))
-    hi3 = x.reshape(len(x), -1, 3).max((0, 1))
-    return MeshPCA(mean, comps, var[:k], float(var[:k].sum() / total) if total > 0 else 1.0,
-                   float((hi3 - lo3).max()), coef.min(0), coef.max(0))
-
-
-# ---------------------------------------------------------------- sketch features
-
-
-def sketch_float(img: np.ndarray) -> np.ndarray:
-    """A sketch (..., S, S) as float32 in [0, 1], white = 1 (uint8 is divided by 255)."""
-    a = np.asarray(img)
-    if a.dtype == np.uint8:
-        return a.astype(np.float32) / 255.0
-    a = a.astype(np.float32)
-    if not np.isfinite(a).all():
-        raise GarmentError("the sketch contains NaN or infinite pixels")
-    return np.clip(a, 0.0, 1.0)
-
-
-def hog_features(sketches: np.ndarray) -> np.ndarray:
-    """(n, S, S) sketches -> (n, 6084) float32 HOG descriptors (S = 224)."""
-    from garment_ops.sketch import hog_descriptor
-
-    imgs = sketch_float(sketches)
-    return np.stack([hog_descriptor(im) for im in imgs.reshape(-1, *imgs.shape[-2:])]).astype(np.float32)
-
-
-def cnn_input(sketches: np.ndarray) -> np.ndarray:
-    """(n, S, S) sketches -> (n, 1, 112, 112) float32 ink (1 = line, 0 = paper), area-averaged."""
-    imgs = 1.0 - sketch_float(sketches).reshape(-1, *np.shape(sketches)[-2:])
-    s = imgs.shape[-1]
-    if s % CNN_INPUT_PX == 0:
-        f = s // CNN_INPUT_PX
-        out = imgs.reshape(len(imgs), CNN_INPUT_PX, f, CNN_INPUT_PX, f).mean((2, 4))
-    else:
-        from PIL import Image
-
-        out = np.stack([np.asarray(Image.fromarray(im).resize((CNN_INPUT_PX, CNN_INPUT_PX), Image.BOX)) for im in imgs])
-    return out[:, None].astype(np.float32)
-
-
-def sketch_inputs(feature: str, sketches: np.ndarray) -> np.ndarray:
-    """What the sketch encoder takes: HOG vectors or CNN images."""
-    return hog_features(sketches) if feature == "hog" else cnn_input(sketches)
 
 
 # ---------------------------------------------------------------- networks

@@ -116,7 +116,7 @@ def review_plots(model: GarmentModel, history: list[dict], test: Samples, errors
            error_histograms(errors, d / f"{t}_error_histograms.png", f"{t}: sketch -> mesh error (test)")]
     if len(test) >= 2 and test.sketches is not None:
         out.append(interpolation_strip(model, test.sketches[0, 0], test.sketches[-1, 0], d / f"{t}_interpolation.png"))
-        from .model import hog_features
+        from .features import hog_features
 
         iu = np.triu_indices(len(test), 1)
         scale = float(model.meta.get("style_hog_scale", 1.0))
