@@ -31,6 +31,8 @@ def add_studio_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
     p.add_argument("--workers", type=int, help="CPUs for the build (default: all)")
+    p.add_argument("--verbose", action="store_true",
+                   help="also show Ray Train's own per-checkpoint and per-report lines (as garment train --verbose)")
 
 
 def _production(uri: str, types) -> dict:
@@ -76,7 +78,7 @@ def studio_from_args(args: argparse.Namespace) -> int:
         print(f"studio 2/4: training {', '.join(todo)} on Ray Train (MLflow {uri})", flush=True)
         before = signal.getsignal(signal.SIGINT)
         try:
-            tr = run_train(train.replace(garment_types=tuple(todo)))
+            tr = run_train(train.replace(garment_types=tuple(todo)), verbose=args.verbose)
         finally:  # Ray Train leaves its own Ctrl-C handler behind (it aborts a controller that is gone)
             signal.signal(signal.SIGINT, before)
         print("studio 3/4: promoting the new models to production", flush=True)

@@ -83,6 +83,13 @@ def _ray_context(cfg: TrainConfig):
             dist.all_gather_object(out, obj)
             return out
 
+        def log(self, line: str) -> None:
+            # Ray Train patches print() in its workers to log through the root logger and, as
+            # Ray has replaced sys.stderr there, also to write it itself: every printed line
+            # came twice. Logging it is one console line and one line in Ray Train's app log.
+            if self.rank == 0:
+                log.info(line)
+
         def wrap(self, module):
             if self.world > 1:
                 from torch.nn.parallel import DistributedDataParallel
@@ -112,6 +119,25 @@ def _ray_context(cfg: TrainConfig):
     return RayContext
 
 
+def route_ray_train_logs() -> None:
+    """In a Train worker: put Ray Train's per-report line under the ``ray.train`` logger.
+
+    Ray 2.61 logs "Reporting training result N: TrainingReport(...)" (every checkpointed
+    epoch, with the whole metrics dict) through ``logging.getLogger(__file__)`` in
+    ``ray/train/v2/_internal/execution/context.py``: a logger named by a path, outside
+    ``ray.train``, so ``RunConfig(logging_config=LoggingConfig(log_level=...))`` does not
+    reach it and it propagates to the worker's root logger and console. Under its module
+    name it is handled like "Checkpoint successfully created at ..." (``ray.train`` too):
+    on the console and in the app log only at the run's log level, always in Ray Train's
+    system log (``<ray session>/logs/train/ray-train-sys-worker-*.log``).
+    """
+    from ray.train.v2._internal.execution import context as train_context
+
+    current = getattr(train_context, "logger", None)
+    if isinstance(current, logging.Logger) and current.name == train_context.__file__:
+        train_context.logger = logging.getLogger(train_context.__name__)
+
+
 def train_loop_per_worker(loop_config: dict) -> None:
     """One Ray Train worker: read this rank's shard, fit (or resume), rank 0 saves the model."""
     import ray.train
@@ -122,6 +148,7 @@ def train_loop_per_worker(loop_config: dict) -> None:
     from garment_ops.learn.evaluate import save_baselines
     from garment_ops.learn.train import fit, new_model
 
+    route_ray_train_logs()
     cfg = from_dict(loop_config["config"])
     torch.set_num_threads(cfg.threads_per_worker)
     prep = loop_config["prep"]
@@ -266,9 +293,15 @@ def storage_path(cfg: TrainConfig) -> str:
     return str(T.writable_dir_near(cfg.store) / "train_runs")
 
 
-def run_train(cfg: TrainConfig, *, address: str | None = None, fresh: bool = False) -> TrainReport:
-    """Train, evaluate, log and register every type of ``cfg``."""
-    from ray.train import CheckpointConfig, FailureConfig, RunConfig, ScalingConfig
+def run_train(cfg: TrainConfig, *, address: str | None = None, fresh: bool = False, verbose: bool = False) -> TrainReport:
+    """Train, evaluate, log and register every type of ``cfg``.
+
+    The console shows our own progress (one line per epoch shown, with losses and ETA);
+    Ray Train's INFO lines (a "Checkpoint successfully created" and a "Reporting training
+    result" with the metrics dict per checkpoint, worker-group start) go only to its log
+    files in the Ray session (``logs/train/``), unless ``verbose``.
+    """
+    from ray.train import CheckpointConfig, FailureConfig, LoggingConfig, RunConfig, ScalingConfig
     from ray.train.torch import TorchTrainer
 
     from garment_ops.dataset.store import normalise_url
@@ -292,7 +325,8 @@ def run_train(cfg: TrainConfig, *, address: str | None = None, fresh: bool = Fal
     try:
         for t, idx in indices.items():
             report.types[t] = _train_type(cfg, t, idx, prepare_type(idx, cfg), uri, exp_id, storage, fresh,
-                                          TorchTrainer, ScalingConfig, RunConfig, FailureConfig, CheckpointConfig)
+                                          TorchTrainer, ScalingConfig, RunConfig, FailureConfig, CheckpointConfig,
+                                          LoggingConfig(log_level="INFO" if verbose else "WARNING"))
     finally:
         if started:
             import ray
@@ -303,7 +337,7 @@ def run_train(cfg: TrainConfig, *, address: str | None = None, fresh: bool = Fal
 
 
 def _train_type(cfg, t, idx, prep, uri, exp_id, storage, fresh, TorchTrainer, ScalingConfig, RunConfig, FailureConfig,
-                CheckpointConfig) -> TypeReport:
+                CheckpointConfig, logging_config) -> TypeReport:
     import mlflow
 
     from garment_ops.learn.data import read_samples
@@ -342,7 +376,7 @@ def _train_type(cfg, t, idx, prep, uri, exp_id, storage, fresh, TorchTrainer, Sc
         train_loop_config={"config": cfg.to_dict(), "prep": prep, "mlflow_uri": uri, "run_id": run_id},
         scaling_config=ScalingConfig(num_workers=cfg.workers, use_gpu=cfg.use_gpu, resources_per_worker={"CPU": 1}),
         run_config=RunConfig(name=name, storage_path=storage, failure_config=FailureConfig(max_failures=0, controller_failure_limit=0),
-                             checkpoint_config=CheckpointConfig(num_to_keep=2)),
+                             checkpoint_config=CheckpointConfig(num_to_keep=2), logging_config=logging_config),
     )
     t0 = time.monotonic()
     result = trainer.fit()
@@ -432,6 +466,9 @@ def add_train_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--address", metavar="ADDR", help="Ray cluster address (default: RAY_ADDRESS, else a local Ray)")
     p.add_argument("--fresh", action="store_true", help="start a new run instead of resuming an unfinished one")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--verbose", action="store_true",
+                   help="also show Ray Train's own lines on the console (one per checkpoint and per report, with the "
+                   "metrics); without it they are only in Ray's session logs, logs/train/ray-train-*.log")
 
 
 def train_from_args(args: argparse.Namespace) -> int:
@@ -440,7 +477,7 @@ def train_from_args(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(name)s %(levelname)s %(message)s")
     cfg = load_config(args.config, store=args.store, mlflow_uri=args.mlflow_uri, workers=args.workers, epochs=args.epochs,
                       garment_types=args.types)
-    report = run_train(cfg, address=args.address, fresh=args.fresh)
+    report = run_train(cfg, address=args.address, fresh=args.fresh, verbose=args.verbose)
     if args.json:
         print(json.dumps(report.to_dict(), indent=2, default=float))
         return 0
