@@ -60,8 +60,11 @@ def test_garment_train_logs_registers_and_the_model_comes_back_the_same(learn_st
     rep = json.loads(r.stdout[r.stdout.index("{"):])
     t = rep["types"]["skirt"]
     assert t["epochs_run"] == 4 and t["registered"] == {"name": "garment-skirt", "version": "1"}
-    assert "epoch 4/4" in r.stdout + r.stderr  # progress lines with losses and ETA
-    assert "ETA" in r.stdout + r.stderr
+    console = r.stdout + r.stderr
+    assert console.count("epoch 4/4") == 1  # progress lines with losses and ETA, each once
+    assert "ETA" in console
+    # Ray Train's per-checkpoint lines stay in its session logs without --verbose
+    assert "Checkpoint successfully created" not in console and "Reporting training result" not in console
     ev = t["evaluation"]
     assert ev["n"] > 0 and set(ev["sketch"]) >= {"mesh_vert_pct", "garment_params_pct", "body_betas_pct"}
 
@@ -130,10 +133,13 @@ def test_a_killed_training_run_resumes_from_its_last_checkpoint(learn_store, tmp
         kill_group(proc)  # SIGTERM, then SIGKILL: the driver, its Ray and the Train workers
     folders = [p for p in runs.iterdir() if p.is_dir()]
     assert len(folders) == 1 and not (folders[0] / "garment_done.json").exists()
-    r = subprocess.run(cmd + ["--json"], env=env_for(rtmp), cwd=rtmp, capture_output=True, text=True, timeout=600)
+    r = subprocess.run(cmd + ["--json", "--verbose"], env=env_for(rtmp), cwd=rtmp, capture_output=True, text=True,
+                       timeout=600)
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-4000:]
     assert "resumed after epoch" in out
+    # --verbose shows Ray Train's own lines, one per checkpoint (checkpoint_every 1) and per report
+    assert "Checkpoint successfully created" in out and "Reporting training result" in out
     resumed_at = int(out.split("resumed after epoch ")[1].split()[0])
     assert 1 <= resumed_at < 150
     rep = json.loads(r.stdout[r.stdout.index("{"):])
