@@ -23,13 +23,14 @@ API (all pure; nothing runs at import)::
     augment_strokes(strokes, config, rng) -> (strokes, width_scale, blur)
     normalize_user_sketch(image_or_path, config) -> (S, S) float32, white = 1
     hog_descriptor(img) -> (6084,) float32 for 224 x 224;  hog_distance(a, b) -> float
+    hog_descriptors(imgs) -> (n, 6084) float32               # vectorised, equal to scikit-image's
     save_png(img, path), load_png(path) -> (h, w) float32
 """
 
 from .augment import augment_strokes, jitter_config
 from .config import AugmentConfig, SketchConfig
 from .curvature import Curvature, curvature
-from .hog import hog_descriptor, hog_distance
+from .hog import hog_descriptor, hog_descriptors, hog_distance
 from .io import SketchImageError, load_png, save_png
 from .render import VIEW, extract_strokes, render_sketch
 from .strokes import Stroke, draw_strokes, frame_strokes, frame_transform
@@ -49,6 +50,7 @@ __all__ = [
     "frame_strokes",
     "frame_transform",
     "hog_descriptor",
+    "hog_descriptors",
     "hog_distance",
     "jitter_config",
     "load_png",
