@@ -27,11 +27,12 @@ def sketch_float(img: np.ndarray) -> np.ndarray:
 
 
 def hog_features(sketches: np.ndarray) -> np.ndarray:
-    """(n, S, S) sketches -> (n, 6084) float32 HOG descriptors (S = 224)."""
-    from garment_ops.sketch import hog_descriptor
+    """(n, S, S) sketches -> (n, 6084) float32 HOG descriptors (S = 224), all at once
+    (:func:`garment_ops.sketch.hog.hog_descriptors`, ~1 ms a sketch)."""
+    from garment_ops.sketch.hog import hog_descriptors
 
     imgs = sketch_float(sketches)
-    return np.stack([hog_descriptor(im) for im in imgs.reshape(-1, *imgs.shape[-2:])]).astype(np.float32)
+    return hog_descriptors(imgs.reshape(-1, *imgs.shape[-2:]))
 
 
 def cnn_input(sketches: np.ndarray) -> np.ndarray:
