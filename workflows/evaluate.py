@@ -69,7 +69,7 @@ def run_evaluate(store: str, models: dict, split: str = "test", simulate: int = 
         r = evaluate(model, s, baselines)
         r["source"] = source
         if simulate:
-            from garment_ops.learn.simcheck import simulate_predictions
+            from .simulate import simulate_predictions
 
             r["simulation"] = simulate_predictions(model, s, simulate, idx.attrs.get("resolution", "coarse"), log=log)
         results[t] = r

@@ -211,7 +211,8 @@ class NotServed(GarmentError):
 
 def _simulate_task(design: dict, resolution: str, budget_s: float) -> dict:
     """A Ray task: drape one design with Newton (one CPU)."""
-    from garment_ops.learn.design import check_design, simulate_design
+    from garment_ops.learn.design import check_design
+    from workflows.simulate import simulate_design
 
     d = check_design(design["type"], design["params"], design["material"], design["betas"])
     out = simulate_design(d, resolution, budget_s)

@@ -1,7 +1,8 @@
 """A design as the service and the UI see it: garment type, parameters, material, body.
 
 Pure: checks a design against the declared ranges (every error names the parameter), and
-turns model outputs into JSON-ready payloads. ``workflows/serve.py`` answers HTTP with it.
+turns model outputs into JSON-ready payloads. The service (:mod:`workflows.serve`) answers
+HTTP with it; simulating a design is orchestration (:mod:`workflows.simulate`).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 
 from garment_ops.errors import GarmentError
 
-__all__ = ["Design", "check_design", "describe_types", "mesh_payload", "model_resolution", "simulate_design"]
+__all__ = ["Design", "check_design", "describe_types", "mesh_payload", "model_resolution"]
 
 
 @dataclass(frozen=True)
@@ -91,27 +92,4 @@ def model_resolution(model) -> str:
         if len(template(model.garment_type, res).rest) == n:
             return res
     raise GarmentError(f"cannot tell the resolution of the {model.garment_type} model ({n} vertices)")
-
-
-def simulate_design(design: Design, resolution: str = "coarse", budget_s: float = 120.0) -> dict:
-    """Drape a design with Newton (the project's :class:`~garment_ops.drape.Draper`): the
-    simulation hand-off. Returns {"status", "reason", "seconds", "verts" (V, 3) or None,
-    "faces", "uv", "quality" (the drape report)}; a pattern that cannot be sewn is a
-    ``failed`` result with reason ``pattern_error``, not an exception."""
-    from garment_ops.body import make_body, measure
-    from garment_ops.drape import DrapeSettings, Draper
-    from garment_ops.patterns import make_sample
-
-    body = make_body(design.betas)
-    try:
-        sample = make_sample(design.garment_type, design.params, measure(body), design.material, resolution,
-                             betas=design.betas)
-    except GarmentError as exc:
-        return {"status": "failed", "reason": "pattern_error", "message": str(exc)[:300], "verts": None}
-    res = Draper(DrapeSettings(budget_s=budget_s)).drape(sample, body, retry=True)
-    rep = res.report()
-    ok = res.verts is not None and bool(np.isfinite(res.verts).all())
-    return {"status": res.status, "reason": res.reason, "seconds": float(res.seconds),
-            "verts": res.verts if ok else None, "faces": res.faces, "uv": res.uv, "quality": rep,
-            "message": res.message}
 
