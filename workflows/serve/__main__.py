@@ -1,0 +1,7 @@
+"""``python -m workflows.serve``."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

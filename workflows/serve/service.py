@@ -1,0 +1,211 @@
+"""What the endpoints do, in plain Python (no HTTP): models in, JSON-ready dicts out."""
+
+import base64
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .config import ServeConfig
+from .jobs import Busy, jobs_actor
+from .models import Loaded, ModelSet, NotServed
+
+
+class DesignService:
+    """What the endpoints do, in plain Python: models in, JSON-ready dicts out.
+
+    Owns the :class:`~workflows.serve.models.ModelSet` (and its alias watch) and a handle
+    on the simulation queue (:mod:`workflows.serve.jobs`, reached on first use)."""
+
+    def __init__(self, cfg: ServeConfig):
+        import torch
+
+        threads = int(os.environ.get("GARMENT_SERVE_THREADS", "1"))
+        torch.set_num_threads(threads)
+        try:  # one BLAS thread per request thread: pools per replica only fight over the cores
+            from threadpoolctl import threadpool_limits
+
+            self._blas = threadpool_limits(threads)
+        except ImportError:  # pragma: no cover
+            self._blas = None
+        self.cfg = cfg
+        self.models = ModelSet(cfg)
+        self._jobs = None
+        self._body_cache: dict[tuple, dict] = {}
+        self.models.watch()
+
+    def close(self) -> None:
+        self.models.stop_watch()
+
+    # ------------------------------------------------------------ metadata
+    def types(self) -> dict:
+        from garment_ops.learn.design import describe_types
+
+        out = describe_types()
+        for t, v in out["types"].items():
+            try:
+                m = self.models.get(t)
+                v.update(loaded=True, model_version=m.version, resolution=m.resolution)
+            except NotServed:
+                v.update(loaded=False, model_version=None)
+        return out
+
+    def ready(self) -> dict:
+        st = self.models.status()
+        return {"ready": bool(st), "models": st, "last_check": self.models.last_check,
+                "last_error": self.models.last_error, "swaps": self.models.swaps}
+
+    # ------------------------------------------------------------ designs
+    def _design(self, t: str, params=None, material=None, betas=None):
+        from garment_ops.learn.design import check_design
+
+        m = self.models.get(t)  # unknown or unserved type first: 404
+        return m, check_design(t, params, material, betas)
+
+    def drape(self, t: str, params=None, material=None, betas=None) -> tuple[dict, Loaded]:
+        from garment_ops.learn.design import mesh_payload
+
+        m, d = self._design(t, params, material, betas)
+        verts = m.model.from_params(d.params, d.material, d.betas)
+        return {**d.to_dict(), "model_version": m.version, "mesh": mesh_payload(verts, m.faces, m.uv)}, m
+
+    def sketch(self, t: str, image) -> tuple[dict, Loaded]:
+        """``image``: a PIL image (already size-checked)."""
+        from garment_ops.learn.design import check_design, mesh_payload
+        from garment_ops.sketch import SketchConfig, normalize_user_sketch
+        from garment_ops.sketch.io import to_uint8
+
+        m = self.models.get(t)
+        # strokes are found at twice the sketch's size at most: the output is redrawn at 1x
+        sk = normalize_user_sketch(image, SketchConfig(size=m.model.sketch_px), max_side=2 * m.model.sketch_px)
+        params, material, betas, verts = m.model.from_sketch(sk)
+        d = check_design(t, _clip_to_ranges(t, params), _clip_to_ranges("material", material),
+                         np.clip(betas, -_beta_bound(), _beta_bound()))
+        return {**d.to_dict(), "model_version": m.version, "units": _units(t),
+                "sketch_png_base64": _png_base64(to_uint8(sk)), "mesh": mesh_payload(verts, m.faces, m.uv)}, m
+
+    def interpolate(self, t: str, a: dict, b: dict, steps: int) -> dict:
+        from garment_ops.learn.design import check_design, mesh_payload
+
+        m = self.models.get(t)
+        da = check_design(t, a.get("params"), a.get("material"), a.get("betas"))
+        db = check_design(t, b.get("params"), b.get("material"), b.get("betas"))
+        za = m.model.encode_params(np.array([list(da.params.values())]), np.array([list(da.material.values())]), da.betas[None])
+        zb = m.model.encode_params(np.array([list(db.params.values())]), np.array([list(db.material.values())]), db.betas[None])
+        ts = np.linspace(0.0, 1.0, int(steps))
+        preds = m.model.decode((1 - ts[:, None]) * za + ts[:, None] * zb)
+        out = []
+        for tt, p in zip(ts, preds):
+            dd = check_design(t, _clip_to_ranges(t, p.params), _clip_to_ranges("material", p.material),
+                              np.clip(p.betas, -_beta_bound(), _beta_bound()))
+            out.append({"t": float(tt), **{k: v for k, v in dd.to_dict().items() if k != "type"},
+                        "mesh": mesh_payload(p.verts, m.faces, m.uv)})
+        return {"type": t, "model_version": m.version, "steps": out}
+
+    def retarget(self, t: str, params, material, betas, targets) -> dict:
+        from garment_ops.learn.design import mesh_payload
+        from garment_ops.learn.retarget import retarget
+
+        m, d = self._design(t, params, material, betas)
+        res = retarget(m.model, d.params, d.material, d.betas, np.asarray(targets, np.float64), resolution=m.resolution)
+        return {"type": t, "model_version": m.version, "source": d.to_dict(), "results": [
+            {"betas": [float(x) for x in r.betas], "params": r.params, "material": r.material,
+             "style_distance": float(r.style_distance), "naive_style_distance": float(r.naive_style_distance),
+             "sewable": r.sewable, "iterations": int(r.iterations), "note": r.note,
+             "mesh": mesh_payload(r.verts, m.faces, m.uv), "naive_mesh": mesh_payload(r.naive_verts, m.faces, m.uv)}
+            for r in res]}
+
+    def pattern(self, t: str, params=None, material=None, betas=None) -> dict:
+        import tempfile
+
+        from garment_ops.body import make_body, measure
+        from garment_ops.patterns import make_sample
+        from garment_ops.patterns.export import to_svg, write_dxf
+
+        _, d = self._design(t, params, material, betas)
+        sample = make_sample(t, d.params, measure(make_body(d.betas)), d.material, "coarse", betas=d.betas)
+        with tempfile.TemporaryDirectory(prefix="gpat") as tmp:
+            p = Path(tmp) / "pattern.dxf"
+            write_dxf(sample, p)
+            dxf = p.read_text(encoding="utf-8", errors="replace")
+        return {**d.to_dict(), "svg": to_svg(sample), "dxf": dxf}
+
+    def body(self, betas) -> dict:
+        from garment_ops.body import make_body
+        from garment_ops.body.model import validate_betas
+        from garment_ops.learn.design import mesh_payload
+
+        b = validate_betas(np.zeros(10) if betas is None else betas)
+        key = tuple(np.round(b, 6))
+        hit = self._body_cache.get(key)
+        if hit is None:
+            body = make_body(b)
+            hit = {"betas": [float(x) for x in b], "mesh": mesh_payload(body.verts, body.faces, decimals=4)}
+            if len(self._body_cache) > 32:
+                self._body_cache.pop(next(iter(self._body_cache)))
+            self._body_cache[key] = hit
+        return hit
+
+    # ------------------------------------------------------------ simulation hand-off
+    def jobs(self):
+        if self._jobs is None:
+            self._jobs = jobs_actor(self.cfg.max_simulations, self.cfg.max_queued_simulations)
+        return self._jobs
+
+    def simulate(self, t: str, params=None, material=None, betas=None) -> dict:
+        import ray
+
+        m, d = self._design(t, params, material, betas)
+        r = ray.get(self.jobs().submit.remote(d.to_dict(), m.resolution, self.cfg.simulation_budget_s))
+        if "error" in r:
+            raise Busy(r["error"])
+        return r
+
+    def simulation(self, jid: str) -> dict | None:
+        import ray
+
+        from garment_ops.learn.design import mesh_payload
+
+        st = ray.get(self.jobs().status.remote(jid))
+        if st is None:
+            return None
+        if st["status"] == "done":
+            st["mesh"] = mesh_payload(st.pop("verts"), st.pop("faces"), st.pop("uv"))
+        return st
+
+
+def _png_base64(img: np.ndarray) -> str:
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(img).save(buf, format="PNG")
+    return base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _specs(kind: str) -> list:
+    from garment_ops.patterns import params as P
+    from garment_ops.patterns.material import Material
+    from garment_ops.patterns.sample import garment
+
+    return list(P.specs(Material if kind == "material" else garment(kind).params_cls))
+
+
+def _units(t: str) -> dict:
+    return {s.name: s.unit for s in _specs(t)}
+
+
+def _beta_bound() -> float:
+    from garment_ops.body.model import BETA_BOUND
+
+    return float(BETA_BOUND)
+
+
+def _clip_to_ranges(kind: str, values: dict) -> dict:
+    """A network's outputs can fall a hair outside the box: clip them onto it."""
+    out = dict(values)
+    for s in _specs(kind):
+        if s.name in out:
+            out[s.name] = float(min(max(float(out[s.name]), s.low), s.high))
+    return out
