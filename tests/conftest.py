@@ -244,25 +244,30 @@ SHARED_GROUPS = {"test_serve": "service", "test_ui": "service", "test_fuzz_api":
 """Modules that share a session fixture run on one worker (pyproject's ``-n 2 --dist
 loadgroup``): the service is started once, not once per module or per worker."""
 
-LONGEST_FIRST = ("test_workflow_build", "service", "test_store_safety", "test_studio", "test_workflow_job",
-                 "test_learn_workflow", "test_drape", "test_equilibrium", "test_drape_budget", "test_retarget",
+PER_TEST = {"test_learn_workflow"}
+"""Modules whose tests share no module fixture worth keeping together and are long each
+(separate training runs): their tests are spread over the workers one by one."""
+
+LONGEST_FIRST = ("test_learn_workflow", "test_drape", "service", "test_workflow_build", "test_workflow_job",
+                 "test_studio", "test_equilibrium", "test_store_safety", "test_drape_budget", "test_retarget",
                  "test_learn", "test_bad_inputs")
-"""Groups in the order they are handed to the workers, longest first (measured with
-``--durations``), so that no long group starts last; the rest follow in file order."""
+"""Groups in the order they are handed to the workers, longest first (``--durations`` of
+the whole suite), so that no long group starts last; the rest follow in file order."""
 
 
 def pytest_collection_modifyitems(config, items):
     """Every module is one xdist group (its module fixtures are built once, on one worker),
-    modules sharing a session fixture are one group (SHARED_GROUPS), and groups go out
-    longest first. The order within a module is unchanged; without xdist this only
-    reorders whole modules."""
+    modules sharing a session fixture are one group (SHARED_GROUPS), the tests of PER_TEST
+    modules are groups of their own, and groups go out longest first. The order within a
+    module is unchanged; without xdist this only reorders whole modules."""
     rank = {g: i for i, g in enumerate(LONGEST_FIRST)}
     first_seen: dict = {}
     keyed = []
     for pos, item in enumerate(items):
         mod = item.module.__name__.rpartition(".")[2] if item.module else item.nodeid
-        group = SHARED_GROUPS.get(mod, mod)
+        family = SHARED_GROUPS.get(mod, mod)
+        group = f"{mod}::{item.originalname}" if mod in PER_TEST else family
         item.add_marker(pytest.mark.xdist_group(group))
-        first_seen.setdefault(group, pos)
-        keyed.append(((rank.get(group, len(rank)), first_seen[group], pos), item))
+        first_seen.setdefault(family, pos)
+        keyed.append(((rank.get(family, len(rank)), first_seen[family], pos), item))
     items[:] = [item for _, item in sorted(keyed, key=lambda k: k[0])]

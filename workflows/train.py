@@ -231,10 +231,25 @@ def _init_ray(address: str | None, workers: int) -> bool:
     addr = address or os.environ.get("RAY_ADDRESS")
     if addr:
         ray.init(address=addr, log_to_driver=True)
-    else:
-        ray.init(address="local", num_cpus=max(workers, os.cpu_count() or 1), include_dashboard=False,
-                 log_to_driver=True)
+        return True
+    # Ray Train's placement-group cleaner asks the State API (served by the dashboard) every
+    # second whether the controller is alive: without a dashboard each ask logs a warning, and
+    # with another Ray on the machine (a second user, parallel tests) its address lookup fails
+    # with "Found multiple active Ray instances" and a traceback. So the embedded Ray gets
+    # its dashboard on a free loopback port, and the workers are told where it is.
+    port = _free_loopback_port()
+    ray.init(address="local", num_cpus=max(workers, os.cpu_count() or 1), include_dashboard=True,
+             dashboard_host="127.0.0.1", dashboard_port=port, log_to_driver=True,
+             runtime_env={"env_vars": {"RAY_API_SERVER_ADDRESS": f"http://127.0.0.1:{port}"}})
     return True
+
+
+def _free_loopback_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def _identity_hash(cfg: TrainConfig, ident: dict, garment_type: str) -> str:
