@@ -123,9 +123,32 @@ def head():
             proc.kill()
             pytest.fail("ray start --head did not come up")
         time.sleep(1.0)
+    _wait_for_job_agent(url, proc, t0)
     yield url, env
     kill_group(proc)
     shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _wait_for_job_agent(url: str, proc: subprocess.Popen, t0: float) -> None:
+    """Until the head accepts a job. Its dashboard answers before the head node's job agent
+    has registered; a submission then waits 10 s and fails with "No available agent to
+    submit job, please try again later" (seen beside a parallel test worker). A no-op job
+    accepted means the agent is there."""
+    import json
+
+    body = json.dumps({"entrypoint": "true"}).encode()
+    while True:
+        req = urllib.request.Request(f"{url}/api/jobs/", data=body, headers={"Content-Type": "application/json"})
+        try:
+            with urllib.request.urlopen(req, timeout=30) as r:
+                if r.status == 200:
+                    return
+        except OSError:  # HTTPError 500 "No available agent" is an OSError too
+            pass
+        if proc.poll() is not None or time.monotonic() - t0 > 180:
+            kill_group(proc)
+            pytest.fail("ray start --head: its job agent did not come up")
+        time.sleep(1.0)
 
 
 def kill_group(proc: subprocess.Popen) -> None:

@@ -117,7 +117,13 @@ def test_garment_train_logs_registers_and_the_model_comes_back_the_same(learn_st
 
 
 def test_a_killed_training_run_resumes_from_its_last_checkpoint(learn_store, tmp_path, rtmp):
-    cfg = write_config(tmp_path / "r.json", learn_store, tmp_path, epochs=150, style_epochs=2, mlflow_uri="off")
+    """A run killed (SIGTERM, then SIGKILL) a few seconds after its first checkpoint goes on
+    from its last checkpoint in the same run folder and finishes all 150 epochs. It
+    checkpoints every 10th epoch: each checkpoint's report waits on Ray Train's controller
+    (~1-2 s), so a checkpoint per epoch spent ~4 minutes in reports alone; the remaining 14
+    checkpoints still take far longer than the 3 s before the kill."""
+    cfg = write_config(tmp_path / "r.json", learn_store, tmp_path, epochs=150, style_epochs=2, mlflow_uri="off",
+                       checkpoint_every=10)
     cmd = [sys.executable, "-m", "workflows.train", "--config", str(cfg)]
     proc = subprocess.Popen(cmd, env=env_for(rtmp), cwd=rtmp, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
@@ -138,10 +144,10 @@ def test_a_killed_training_run_resumes_from_its_last_checkpoint(learn_store, tmp
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-4000:]
     assert "resumed after epoch" in out
-    # --verbose shows Ray Train's own lines, one per checkpoint (checkpoint_every 1) and per report
+    # --verbose shows Ray Train's own lines, one per checkpoint and per report
     assert "Checkpoint successfully created" in out and "Reporting training result" in out
     resumed_at = int(out.split("resumed after epoch ")[1].split()[0])
-    assert 1 <= resumed_at < 150
+    assert 10 <= resumed_at < 150 and resumed_at % 10 == 0  # at a checkpoint, not at the start
     rep = json.loads(r.stdout[r.stdout.index("{"):])
     assert rep["types"]["skirt"]["resumed"] and rep["types"]["skirt"]["epochs_run"] == 150
     assert (folders[0] / "garment_done.json").exists()
@@ -151,7 +157,10 @@ def test_a_killed_training_run_resumes_from_its_last_checkpoint(learn_store, tmp
 def test_retraining_promotes_only_a_better_model(learn_store, tmp_path, rtmp):
     uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
     bad = write_config(tmp_path / "bad.json", learn_store, tmp_path, epochs=1, lr=1e-7, style_epochs=1, baseline=False)
-    good = write_config(tmp_path / "good.json", learn_store, tmp_path, epochs=60, style_epochs=1, baseline=False)
+    # 60 epochs with two checkpoints: the model is what is compared, and a checkpoint per
+    # epoch cost ~1-2 s of waiting on Ray Train's controller each
+    good = write_config(tmp_path / "good.json", learn_store, tmp_path, epochs=60, style_epochs=1, baseline=False,
+                        checkpoint_every=30)
 
     def retrain(cfg):
         r = run(["--config", str(cfg), "--json"], rtmp, module="workflows.retrain")
