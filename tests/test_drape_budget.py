@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import subprocess
 import sys
@@ -40,6 +41,12 @@ def test_out_of_budget_in_any_phase_is_timeout(scene, budget_s):
     assert r.status == "failed" and r.reason == "timeout", (r.reason, r.frames)
     assert 1 <= r.frames < s.sew_max_frames + s.drape_frames + s.max_frames
     assert r.verts is not None  # the unfinished state is kept for inspection, marked timeout
+    # the result carries the CPU seconds the budget counted: the attempt ran past its budget in
+    # CPU time (the wall-clock stop is 4x the budget + 30 s, far away); CPU may exceed wall
+    # seconds when several threads run, so nothing is asserted between the two
+    assert math.isfinite(r.cpu_seconds) and r.cpu_seconds > 0.0
+    assert r.history[0]["cpu_seconds"] > budget_s, r.history
+    assert r.report()["cpu_seconds"] == r.cpu_seconds
 
 
 def test_a_drape_with_budget_to_spare_is_not_timeout(scene):
@@ -47,6 +54,7 @@ def test_a_drape_with_budget_to_spare_is_not_timeout(scene):
     draper, sample, body = scene
     r = draper.drape(sample, body, settings=dataclasses.replace(DrapeSettings(), budget_s=600.0), retry=False)
     assert r.reason != "timeout"
+    assert math.isfinite(r.cpu_seconds) and 0.0 < r.history[0]["cpu_seconds"] <= 600.0
 
 
 _CHILD = r"""

@@ -74,13 +74,14 @@ class Draper:
         settings = settings or self.settings
         faces = np.asarray(sample.mesh.faces, np.int32)
         uv = np.asarray(sample.mesh.uv, np.float32)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             prep = self._prepare(sample, body)
         except (MeshError, ValueError, IndexError, TypeError) as exc:
             return DrapeResult(
                 sample.garment_type, "failed", "build_error", None, faces, uv, Quality(),
-                seconds=time.perf_counter() - t0, compile_seconds=compile_s, attempts=0,
+                seconds=time.perf_counter() - t0, cpu_seconds=time.process_time() - c0,
+                compile_seconds=compile_s, attempts=0,
                 settings=dataclasses.asdict(settings), message=str(exc),
             )
         history = []
@@ -88,12 +89,13 @@ class Draper:
         for attempt, s in enumerate((settings, settings.gentler()) if retry else (settings,)):
             result = self._attempt(sample, body, s, *prep)
             history.append({"settings": dataclasses.asdict(s), "status": result.status, "reason": result.reason,
-                            "frames": result.frames, "seconds": result.seconds})
+                            "frames": result.frames, "seconds": result.seconds, "cpu_seconds": result.cpu_seconds})
             if result.ok or result.reason == "build_error":
                 break
         result.attempts = len(history)
         result.history = history
         result.seconds = time.perf_counter() - t0
+        result.cpu_seconds = time.process_time() - c0
         result.compile_seconds = compile_s
         return result
 
@@ -174,7 +176,8 @@ class Draper:
 
         def fail_build(exc):
             return DrapeResult(sample.garment_type, "failed", "build_error", None, tfaces, uv, Quality(),
-                               seconds=time.perf_counter() - t0, settings=dataclasses.asdict(s), message=str(exc))
+                               seconds=time.perf_counter() - t0, cpu_seconds=time.process_time() - c0,
+                               settings=dataclasses.asdict(s), message=str(exc))
 
         try:
             model, solver, pipe, contacts, state, control = self._build(sewn, x0, cv, cf, sample.material, s)
@@ -339,6 +342,7 @@ class Draper:
             frames=frames,
             sim_time_s=frames / s.fps,
             seconds=time.perf_counter() - t0,
+            cpu_seconds=time.process_time() - c0,
             settings=dataclasses.asdict(s),
             raw_verts=q[sewn.weld].astype(np.float32),
             check_seconds=check_s,

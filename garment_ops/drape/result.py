@@ -141,13 +141,18 @@ class DrapeResult:
     sim_time_s: float = 0.0
     seconds: float = 0.0
     """Wall seconds of the drape (all attempts), kernel compile excluded."""
+    cpu_seconds: float = 0.0
+    """CPU seconds of the draping process (user + system, all its threads) over the
+    same span as ``seconds``: what the budget counts (each attempt against its own
+    ``budget_s``, see ``history``). Below ``seconds`` when other processes take the
+    core; it can exceed it only if several threads run at once."""
     compile_seconds: float = 0.0
     """Kernel compile/load seconds paid by this drape (0 once the Draper is warm)."""
     attempts: int = 1
     settings: dict = field(default_factory=dict)
     message: str = ""
     history: list = field(default_factory=list)
-    """One entry per attempt: settings, status, reason, frames, seconds."""
+    """One entry per attempt: settings, status, reason, frames, seconds (wall), cpu_seconds."""
     raw_verts: np.ndarray | None = field(default=None, repr=False)
     check_seconds: float = 0.0
     """Wall seconds of the equilibrium check (part of ``seconds``)."""
@@ -170,6 +175,7 @@ class DrapeResult:
             "frames": self.frames,
             "sim_time_s": self.sim_time_s,
             "seconds": self.seconds,
+            "cpu_seconds": self.cpu_seconds,
             "compile_seconds": self.compile_seconds,
             "check_seconds": self.check_seconds,
             "attempts": self.attempts,
