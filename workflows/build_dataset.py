@@ -275,7 +275,8 @@ class BuildReport:
     wall_s: float = 0.0
     cpus: float = 0.0
     seconds: dict = field(default_factory=dict)
-    """Sums over tasks: spec, drape, compile, sketch, write, worker_start, task."""
+    """Sums over tasks, wall seconds: spec, drape, compile, sketch, write, worker_start, task;
+    CPU seconds: drape_cpu (the drapes', what their budgets count) and cpu (the whole tasks')."""
     run_id: str | None = None
     summary: dict = field(default_factory=dict)
 

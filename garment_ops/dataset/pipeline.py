@@ -57,6 +57,7 @@ def build_sample(config: BuildConfig, draper, grp, garment_type: str, index: int
     result = draper.drape(spec.sample, spec.body, settings=drape_settings(config), retry=config.retry_gentler)
     bump_sim_count(grp, index)
     seconds["drape"] = stats["drape_seconds"] = result.seconds
+    seconds["drape_cpu"] = stats["drape_cpu_seconds"] = result.cpu_seconds  # what the budget counts
     seconds["compile"] = stats["compile_seconds"] = result.compile_seconds
     stats.update(frames=result.frames, attempts=result.attempts, sim_time_s=result.sim_time_s)
     stats.update(quality_stats(result.quality))

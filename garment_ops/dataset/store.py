@@ -58,7 +58,11 @@ WORKFLOW_REASONS = {
 }
 
 TIMING_STATS = ("spec_seconds", "drape_seconds", "compile_seconds", "sketch_seconds", "write_seconds",
-                "frames", "attempts", "sim_time_s")
+                "frames", "attempts", "sim_time_s", "drape_cpu_seconds")
+"""Per-sample stats before the quality figures; ``*_seconds`` are wall seconds except
+``drape_cpu_seconds`` (the drape's CPU seconds, what its budget counts). Each store keeps
+its own ``stats_names``, and writes and reads go by name: a store made before a stat was
+added keeps its columns and leaves the new stat out."""
 TASK_ARRAYS = ("status", "reason", "seed", "params", "material", "betas", "verts", "uv", "sketches", "stats",
                "sim_count", "started_at", "finished_at")
 
