@@ -1,74 +1,264 @@
 """Drape N random samples per garment type on random bodies and print the cost.
 
-    python benchmarks/bench_drape.py [--n 5] [--types skirt shirt kimono] [--resolution default] [--json]
+    python benchmarks/bench_drape.py [--n 5] [--types skirt shirt kimono] [--resolution default]
+                                     [--baseline REV] [--json]
 
-Per type: median wall seconds per drape (one process = one core; kernel
-compile/load excluded and printed apart), drapes per core-hour, the share of
-drapes that succeeded and the failure reasons. Samples and bodies are drawn
-from seeds 0..N-1, so a run is reproducible.
+Per type: median CPU seconds and median wall seconds per drape (one process =
+one core; kernel compile/load excluded and printed apart), drapes per core-hour
+(from the mean CPU seconds: what a drape costs, whatever else runs) and drapes
+per hour (from the mean wall seconds: what this machine delivered just now),
+the share of drapes that succeeded and the failure reasons. Samples and bodies
+are drawn from seeds 0..N-1, so a run is reproducible. On a shared machine the
+two differ (1.3-2.5x seen): quote CPU seconds for the code's cost.
+
+``--baseline REV`` runs the same benchmark at git revision REV side by side:
+REV is checked out into a temporary worktree (removed afterwards), one worker
+process per revision drapes each sample, baseline and current taking turns
+sample by sample (alternating which goes first) so both see the same machine
+state, and each figure is printed with its ratio current / baseline. CPU
+seconds are then read from /proc for the worker process around each drape, so
+any revision can be the baseline (its DrapeResult need not carry cpu_seconds).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import math
+import os
 import statistics
+import subprocess
 import sys
 import time
 from collections import Counter
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+REPO = Path(__file__).resolve().parents[1]
+MARK = "@@bench_drape@@ "
+"""Prefix of the worker's protocol lines on its stdout (other output is skipped)."""
+
+FIGURES = ("median_cpu_s", "median_wall_s", "drapes_per_core_hour", "drapes_per_hour", "success_share",
+           "median_frames")
 
 
-def main(argv=None) -> int:
+# ---------------------------------------------------------------- one drape (in the code under test)
+
+
+def _scene(gt: str, i: int, resolution: str):
+    """Sample ``i`` of type ``gt`` and its body, as every revision draws them."""
     import numpy as np
 
     from garment_ops.body import make_body, measure, sample_betas
-    from garment_ops.drape import Draper
     from garment_ops.patterns import random_sample
 
+    body = make_body(sample_betas(np.random.default_rng(1000 + i)))
+    return random_sample(gt, seed=i, measurements=measure(body), resolution=resolution), body
+
+
+def _row(gt: str, i: int, sample, r, wall_s: float, cpu_s: float) -> dict:
+    rc = getattr(r, "cpu_seconds", None)  # absent in revisions before issue 20
+    return {"type": gt, "i": i, "status": r.status, "reason": r.reason, "wall_s": wall_s, "cpu_s": cpu_s,
+            "result_seconds": r.seconds, "result_cpu_seconds": rc, "frames": r.frames, "attempts": r.attempts,
+            "n_vertices": len(sample.mesh.rest_cm)}
+
+
+def _worker(code: str, resolution: str) -> int:
+    """Serve drapes over stdin/stdout: ``{"type", "i"}`` -> "ready", then "go" -> the row."""
+    sys.path.insert(0, code)
+    from garment_ops.drape import Draper
+
+    def say(obj):
+        sys.stdout.write(MARK + json.dumps(obj) + "\n")
+        sys.stdout.flush()
+
+    draper = Draper()
+    say({"compile_s": draper.warm_up()})
+    for line in sys.stdin:
+        req = json.loads(line)
+        sample, body = _scene(req["type"], req["i"], resolution)
+        say({"ready": True})
+        sys.stdin.readline()  # "go": the driver reads this process's CPU time now
+        t0, c0 = time.perf_counter(), time.process_time()
+        r = draper.drape(sample, body)
+        say(_row(req["type"], req["i"], sample, r, time.perf_counter() - t0, time.process_time() - c0))
+    return 0
+
+
+class InProcess:
+    """The current checkout's Draper in this process."""
+
+    label = "current"
+
+    def __init__(self, resolution: str):
+        from garment_ops.drape import Draper
+
+        self.resolution = resolution
+        self.draper = Draper()
+        self.compile_s = self.draper.warm_up()
+
+    def drape(self, gt: str, i: int) -> dict:
+        sample, body = _scene(gt, i, self.resolution)
+        t0, c0 = time.perf_counter(), time.process_time()
+        r = self.draper.drape(sample, body)
+        return _row(gt, i, sample, r, time.perf_counter() - t0, time.process_time() - c0)
+
+    def close(self) -> None:
+        pass
+
+
+class Subprocess:
+    """A worker process draping with the code at ``code`` (PYTHONPATH=code)."""
+
+    def __init__(self, label: str, code: Path, resolution: str):
+        from baseline import worker_env
+
+        self.label = label
+        self.proc = subprocess.Popen(
+            [sys.executable, str(Path(__file__).resolve()), "--worker", str(code), "--resolution", resolution],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=worker_env(code), cwd=str(code))
+        self.compile_s = self._read()["compile_s"]
+
+    def _read(self) -> dict:
+        for line in self.proc.stdout:
+            if line.startswith(MARK):
+                return json.loads(line[len(MARK):])
+        raise RuntimeError(f"the {self.label} worker ended (exit code {self.proc.wait()}); its errors are above")
+
+    def _send(self, text: str) -> None:
+        self.proc.stdin.write(text + "\n")
+        self.proc.stdin.flush()
+
+    def drape(self, gt: str, i: int) -> dict:
+        from baseline import proc_cpu_seconds
+
+        self._send(json.dumps({"type": gt, "i": i}))
+        self._read()  # ready: sample and body built
+        c0 = proc_cpu_seconds(self.proc.pid)
+        self._send("go")
+        row = self._read()
+        row["cpu_s_inside"] = row["cpu_s"]
+        row["cpu_s"] = proc_cpu_seconds(self.proc.pid) - c0
+        return row
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.stdin.close()
+            try:
+                self.proc.wait(30)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+# ---------------------------------------------------------------- figures and printing
+
+
+def summarise(rows: list[dict]) -> dict:
+    """Figures of one revision's drapes of one type (CPU and wall seconds apart)."""
+    cpu = [r["cpu_s"] for r in rows]
+    wall = [r["wall_s"] for r in rows]
+    reasons = Counter(r["reason"] or "ok" for r in rows)
+    return {
+        "n": len(rows),
+        "median_cpu_s": statistics.median(cpu),
+        "mean_cpu_s": statistics.fmean(cpu),
+        "median_wall_s": statistics.median(wall),
+        "mean_wall_s": statistics.fmean(wall),
+        "drapes_per_core_hour": 3600.0 / max(statistics.fmean(cpu), 1e-9),
+        "drapes_per_hour": 3600.0 / max(statistics.fmean(wall), 1e-9),
+        "cpu_per_wall": sum(cpu) / max(sum(wall), 1e-9),
+        "success_share": reasons["ok"] / len(rows),
+        "reasons": dict(reasons),
+        "median_frames": statistics.median(r["frames"] for r in rows),
+    }
+
+
+def _fmt(v, spec: str) -> str:
+    return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def print_table(payload: dict) -> None:
+    revs = payload["revisions"]
+    print(f"drape benchmark ({payload['resolution']} resolution, {payload['n']} random sample(s) per type, 1 core "
+          f"per drape); kernel compile/load excluded: "
+          + ", ".join(f"{k} {v['compile_seconds']:.1f} s" for k, v in revs.items()))
+    print(f"{'type':8s} {'revision':>12s} {'median cpu s':>12s} {'median wall s':>13s} {'drapes/core-h':>13s} "
+          f"{'drapes/h':>9s} {'cpu/wall':>8s} {'success':>8s}  reasons")
+    print(f"{'':8s} {'':>12s} {'(CPU)':>12s} {'(wall)':>13s} {'(CPU)':>13s} {'(wall)':>9s}")
+    for gt in payload["types"]:
+        for name, rev in revs.items():
+            r = rev["types"][gt]
+            print(f"{gt:8s} {name:>12s} {r['median_cpu_s']:12.1f} {r['median_wall_s']:13.1f} "
+                  f"{r['drapes_per_core_hour']:13.0f} {r['drapes_per_hour']:9.0f} {r['cpu_per_wall']:8.0%} "
+                  f"{100 * r['success_share']:7.0f}%  {r['reasons']}")
+        if "ratio" in payload:
+            q = payload["ratio"][gt]
+            print(f"{gt:8s} {'cur/base':>12s} {_fmt(q['median_cpu_s'], '12.2f')} {_fmt(q['median_wall_s'], '13.2f')} "
+                  f"{_fmt(q['drapes_per_core_hour'], '13.2f')} {_fmt(q['drapes_per_hour'], '9.2f')} {'':>8s} "
+                  f"{_fmt(q['success_share'], '8.2f')}")
+    if "ratio" in payload:
+        print("(cur/base: current / baseline of each figure; below 1 for seconds, above 1 for drapes per hour is "
+              "faster; both revisions drape each sample in turn, so they share the machine's state)")
+
+
+# ---------------------------------------------------------------- main
+
+
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=5, help="samples per type")
     ap.add_argument("--types", nargs="+", default=["skirt", "shirt", "kimono"])
     ap.add_argument("--resolution", choices=("coarse", "default"), default="default")
+    ap.add_argument("--baseline", metavar="REV", help="also run git revision REV, side by side, and print ratios")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--worker", metavar="CODE", help=argparse.SUPPRESS)  # internal: serve drapes with CODE's code
     args = ap.parse_args(argv)
+    if args.worker:
+        return _worker(args.worker, args.resolution)
 
-    draper = Draper()
+    import baseline
+
     t0 = time.perf_counter()
-    compile_s = draper.warm_up()
-    rows = {}
-    for gt in args.types:
-        secs, frames, reasons = [], [], Counter()
-        for i in range(args.n):
-            body = make_body(sample_betas(np.random.default_rng(1000 + i)))
-            sample = random_sample(gt, seed=i, measurements=measure(body), resolution=args.resolution)
-            r = draper.drape(sample, body)
-            secs.append(r.seconds)
-            frames.append(r.frames)
-            reasons[r.reason or "ok"] += 1
-            print(f"  {gt} #{i}: {r.status:6s} {r.reason or '':18s} {r.seconds:6.1f} s {r.frames:4d} frames "
-                  f"{r.attempts} attempt(s) ({len(sample.mesh.rest_cm)} vertices)", file=sys.stderr, flush=True)
-        med = statistics.median(secs)
-        rows[gt] = {
-            "n": args.n,
-            "median_s": med,
-            "mean_s": statistics.fmean(secs),
-            "drapes_per_core_hour": 3600.0 / statistics.fmean(secs),
-            "success_share": reasons["ok"] / args.n,
-            "reasons": dict(reasons),
-            "median_frames": statistics.median(frames),
-        }
-    payload = {"resolution": args.resolution, "compile_seconds": compile_s, "total_seconds": time.perf_counter() - t0, "types": rows}
+    with contextlib.ExitStack() as stack:
+        if args.baseline:
+            try:
+                path, sha = stack.enter_context(baseline.checkout(args.baseline))
+            except baseline.BaselineError as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                return 2
+            runners = [Subprocess(f"base {sha}", path, args.resolution), Subprocess("current", REPO, args.resolution)]
+        else:
+            sys.path.insert(0, str(REPO))
+            runners = [InProcess(args.resolution)]
+        for r in runners:
+            stack.callback(r.close)
+        rows = {r.label: {gt: [] for gt in args.types} for r in runners}
+        k = 0
+        for gt in args.types:
+            for i in range(args.n):
+                order = runners if k % 2 == 0 else runners[::-1]  # alternate who goes first
+                k += 1
+                for runner in order:
+                    row = runner.drape(gt, i)
+                    rows[runner.label][gt].append(row)
+                    rc = row["result_cpu_seconds"]
+                    print(f"  {runner.label:>12s} {gt} #{i}: {row['status']:6s} {row['reason'] or '':18s} "
+                          f"cpu {row['cpu_s']:6.1f} s  wall {row['wall_s']:6.1f} s "
+                          f"{'' if rc is None else f'(result: cpu {rc:.1f} s) '}{row['frames']:4d} frames "
+                          f"{row['attempts']} attempt(s) ({row['n_vertices']} vertices)", file=sys.stderr, flush=True)
+        revs = {r.label: {"compile_seconds": r.compile_s, "types": {gt: summarise(rows[r.label][gt]) for gt in args.types},
+                          "samples": rows[r.label]} for r in runners}
+    payload = {"resolution": args.resolution, "n": args.n, "types": args.types, "revisions": revs,
+               "total_seconds": time.perf_counter() - t0}
+    if args.baseline:
+        base, cur = revs[runners[0].label]["types"], revs["current"]["types"]
+        payload["baseline"] = {"rev": args.baseline, "label": runners[0].label}
+        payload["ratio"] = {gt: {f: baseline.ratio(cur[gt][f], base[gt][f]) for f in FIGURES} for gt in args.types}
     if args.json:
         print(json.dumps(payload, indent=2))
     else:
-        print(f"drape benchmark ({args.resolution} resolution, {args.n} random samples per type, 1 core); "
-              f"kernel compile/load {compile_s:.1f} s (excluded)")
-        print(f"{'type':8s} {'median s':>9s} {'drapes/core-h':>14s} {'success':>8s}  reasons")
-        for gt, r in rows.items():
-            print(f"{gt:8s} {r['median_s']:9.1f} {r['drapes_per_core_hour']:14.0f} {100 * r['success_share']:7.0f}%  {r['reasons']}")
+        print_table(payload)
     return 0
 
 
