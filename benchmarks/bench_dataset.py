@@ -1,16 +1,26 @@
 """Dataset build throughput on an embedded Ray with 1 and with 2 workers.
 
     .venv/bin/python benchmarks/bench_dataset.py [--config configs/small.yaml] [--samples-per-type N]
+                                                 [--workers 1,2] [--baseline REV] [--json]
 
 Builds the same small dataset (same seed, same samples) into a fresh store once
-per worker count and prints samples per minute, the scaling efficiency
+per worker count, each build in its own process, and prints samples per minute
+and per hour (wall clock), samples per core-hour (from the CPU seconds of the
+build's tasks, what the samples cost whatever else runs), the scaling efficiency
 (rate(2) / (2 x rate(1))) and where the workers' time went: simulation
 (drape, including each worker's one-off simulator start-up), sketch rendering,
 and everything else: sample specs, Ray scheduling and serialisation, store
 writes, idle workers at the end of the build. Ray's own start-up is not timed.
+Wall and CPU seconds are printed apart: the build's wall seconds, the tasks'
+CPU seconds and the drapes' CPU seconds (what their budgets count).
 Targets: >= 85 % scaling efficiency, < 5 % of the time outside simulation and
 rendering. Timings on a shared 2-core machine are rough (other processes take
 cores from the 2-worker run).
+
+``--baseline REV`` builds the same dataset with git revision REV too: REV is
+checked out into a temporary worktree (removed afterwards) and, per worker
+count, a baseline and a current build run one after the other (alternating
+which goes first), and each figure is printed with its ratio current / baseline.
 """
 
 from __future__ import annotations
@@ -19,12 +29,15 @@ import argparse
 import json
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+MARK = "@@bench_dataset@@ "
+"""Prefix of the build process's result line on its stdout (other output is skipped)."""
+FIGURES = ("samples_per_min", "samples_per_core_hour", "wall_s", "task_cpu_s", "drape_cpu_s")
 
 
 def run(config_path: str, workers: int, samples_per_type: int | None, tmp: Path) -> dict:
@@ -57,8 +70,49 @@ def run(config_path: str, workers: int, samples_per_type: int | None, tmp: Path)
             "outside_sim_render": d["shares"]["outside_sim_render"],
         },
         "sum_task_s": s.get("task", 0.0),
+        "task_cpu_s": s.get("cpu"),
+        "drape_cpu_s": s.get("drape_cpu"),  # absent in revisions before issue 20
+        "samples_per_core_hour": 3600.0 * n / s["cpu"] if s.get("cpu") else None,
         "cpu_per_wall": s.get("cpu", 0.0) / max(s.get("task", 0.0), 1e-9),
     }
+
+
+def _build_process(code: str, config: str, workers: int, samples_per_type: int | None, tmp: str) -> int:
+    """Run one build with the code at ``code`` and print its figures (one MARK line)."""
+    sys.path.insert(0, code)
+    os.environ["TMPDIR"] = os.environ["RAY_TMPDIR"] = tmp
+    r = run(config, workers, samples_per_type, Path(tmp))
+    sys.stdout.write(MARK + json.dumps(r) + "\n")
+    return 0
+
+
+def build(label: str, code: Path, config: str, workers: int, samples_per_type: int | None, tmp: Path) -> dict:
+    """One build in a child process with PYTHONPATH=code.
+
+    CPU seconds are the tasks' own (``time.process_time`` in each task, which the
+    build code has reported since 6f32809; n/a before). The child's resource usage
+    (``os.wait4``) is no substitute: Ray's worker processes do not reach it (3 of
+    21 CPU seconds seen, even with the child a subreaper)."""
+    from baseline import worker_env
+
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--build-process", str(code), "--config", config,
+           "--workers", str(workers), "--tmp", str(tmp)]
+    if samples_per_type is not None:
+        cmd += ["--samples-per-type", str(samples_per_type)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=worker_env(code), cwd=str(code))
+    out = proc.stdout.read()
+    proc.wait()
+    lines = [ln for ln in out.splitlines() if ln.startswith(MARK)]
+    if proc.returncode != 0 or not lines:
+        raise RuntimeError(f"the {label} build with {workers} worker(s) failed (exit code {proc.returncode}); "
+                           "its errors are above")
+    r = json.loads(lines[-1][len(MARK):])
+    r["label"] = label
+    return r
+
+
+def _fmt(v, spec: str) -> str:
+    return "n/a".rjust(int(spec.split(".")[0] or 0)) if v is None else format(v, spec)
 
 
 def main(argv=None) -> int:
@@ -66,36 +120,91 @@ def main(argv=None) -> int:
     p.add_argument("--config", default=str(REPO / "configs" / "small.yaml"))
     p.add_argument("--samples-per-type", type=int, default=None)
     p.add_argument("--workers", default="1,2", help="comma-separated worker counts")
+    p.add_argument("--baseline", metavar="REV", help="also build with git revision REV, side by side, and print ratios")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--build-process", metavar="CODE", help=argparse.SUPPRESS)  # internal: one build with CODE's code
+    p.add_argument("--tmp", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    if args.build_process:
+        return _build_process(args.build_process, args.config, int(args.workers), args.samples_per_type, args.tmp)
+
+    import contextlib
+
+    import baseline
+
+    config = str(Path(args.config).resolve())  # the same config file for both revisions
     tmp = Path(tempfile.mkdtemp(prefix="gbench", dir="/tmp"))
-    os.environ["TMPDIR"] = os.environ["RAY_TMPDIR"] = str(tmp)
+    results: list[dict] = []
     try:
-        results = [run(args.config, int(w), args.samples_per_type, tmp) for w in args.workers.split(",")]
+        with contextlib.ExitStack() as stack:
+            codes = [("current", REPO)]
+            if args.baseline:
+                try:
+                    path, sha = stack.enter_context(baseline.checkout(args.baseline))
+                except baseline.BaselineError as exc:
+                    print(f"error: {exc}", file=sys.stderr)
+                    return 2
+                codes = [(f"base {sha}", path), ("current", REPO)]
+            for k, w in enumerate(int(w) for w in args.workers.split(",")):
+                for label, code in codes if k % 2 == 0 else codes[::-1]:  # alternate who goes first
+                    print(f"  building with {label}, {w} worker(s) ...", file=sys.stderr, flush=True)
+                    results.append(build(label, code, config, w, args.samples_per_type, tmp / f"{len(results)}"))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    by = {r["workers"]: r for r in results}
-    eff = None
-    if 1 in by and 2 in by and by[1]["samples_per_min"] > 0:
-        eff = by[2]["samples_per_min"] / (2.0 * by[1]["samples_per_min"])
+    labels = list(dict.fromkeys(r["label"] for r in results))
+    labels = labels[::-1] if args.baseline and labels[0] == "current" else labels  # baseline first
+    for r in results:
+        r["samples_per_hour"] = 60.0 * r["samples_per_min"]
+    by = {(r["label"], r["workers"]): r for r in results}
+    eff = {}
+    for label in labels:
+        one, two = by.get((label, 1)), by.get((label, 2))
+        if one and two and one["samples_per_min"] > 0:
+            eff[label] = two["samples_per_min"] / (2.0 * one["samples_per_min"])
+    ratios = {}
+    if args.baseline:
+        base = labels[0]
+        for r in results:
+            if r["label"] == "current" and (base, r["workers"]) in by:
+                b = by[(base, r["workers"])]
+                ratios[r["workers"]] = {f: baseline.ratio(r.get(f), b.get(f)) for f in FIGURES}
     if args.json:
-        print(json.dumps({"results": results, "scaling_efficiency_1_to_2": eff}, indent=2))
+        print(json.dumps({"results": results, "scaling_efficiency_1_to_2": eff, "ratio": ratios,
+                          "baseline": args.baseline}, indent=2))
         return 0
     print(f"dataset build benchmark: {args.config}, {results[0]['samples']} samples per run")
-    print(f"{'workers':>7} {'samples/min':>12} {'wall s':>8} {'ok':>4} {'failed':>6} {'drape':>7} {'sim start':>9} "
-          f"{'sketch':>7} {'spec':>6} {'writes':>7} {'outside sim+render':>19} {'task cpu/wall':>13}")
-    for r in results:
+    print(f"{'revision':>12} {'workers':>7} {'samples/min':>12} {'wall s':>8} {'ok':>4} {'failed':>6} {'drape':>7} "
+          f"{'sim start':>9} {'sketch':>7} {'spec':>6} {'writes':>7} {'outside sim+render':>19} {'task cpu/wall':>13}")
+    rows = sorted(results, key=lambda r: (r["workers"], labels.index(r["label"])))
+    for r in rows:
         sh = r["share"]
-        print(f"{r['workers']:>7} {r['samples_per_min']:>12.2f} {r['wall_s']:>8.1f} {r['ok']:>4} {r['failed']:>6} "
-              f"{sh['drape']:>7.1%} {sh['simulator_start']:>9.1%} {sh['sketch']:>7.1%} {sh['spec']:>6.1%} "
-              f"{sh['store_writes']:>7.1%} {sh['outside_sim_render']:>19.1%} {r['cpu_per_wall']:>13.0%}")
-    if eff is not None:
-        print(f"scaling efficiency 1 -> 2 workers: {eff:.1%} (target >= 85 %)")
-        e_cpu = eff * by[1]["cpu_per_wall"] / max(by[2]["cpu_per_wall"], 1e-9)
-        print(f"  per CPU-second the workers actually got (task cpu/wall): {e_cpu:.1%}")
+        print(f"{r['label']:>12} {r['workers']:>7} {r['samples_per_min']:>12.2f} {r['wall_s']:>8.1f} {r['ok']:>4} "
+              f"{r['failed']:>6} {sh['drape']:>7.1%} {sh['simulator_start']:>9.1%} {sh['sketch']:>7.1%} "
+              f"{sh['spec']:>6.1%} {sh['store_writes']:>7.1%} {sh['outside_sim_render']:>19.1%} "
+              f"{r['cpu_per_wall']:>13.0%}")
+    print("CPU and wall seconds apart:")
+    print(f"{'revision':>12} {'workers':>7} {'wall s':>8} {'task cpu s':>10} {'drape cpu s':>11} {'samples/h':>10} {'samples/core-h':>14}")
+    print(f"{'':>12} {'':>7} {'(wall)':>8} {'(CPU)':>10} {'(CPU)':>11} {'(wall)':>10} {'(task CPU)':>14}")
+    for r in rows:
+        print(f"{r['label']:>12} {r['workers']:>7} {r['wall_s']:>8.1f} {_fmt(r['task_cpu_s'], '10.1f')} "
+              f"{_fmt(r['drape_cpu_s'], '11.1f')} {r['samples_per_hour']:>10.0f} "
+              f"{_fmt(r['samples_per_core_hour'], '14.0f')}")
+        if r["label"] == "current" and r["workers"] in ratios:
+            q = ratios[r["workers"]]
+            print(f"{'cur/base':>12} {r['workers']:>7} {_fmt(q['wall_s'], '8.2f')} {_fmt(q['task_cpu_s'], '10.2f')} "
+                  f"{_fmt(q['drape_cpu_s'], '11.2f')} {_fmt(q['samples_per_min'], '10.2f')} "
+                  f"{_fmt(q['samples_per_core_hour'], '14.2f')}")
+    for label, e in eff.items():
+        one, two = by[(label, 1)], by[(label, 2)]
+        e_cpu = e * one["cpu_per_wall"] / max(two["cpu_per_wall"], 1e-9)
+        print(f"scaling efficiency 1 -> 2 workers ({label}): {e:.1%} (target >= 85 %); "
+              f"per CPU-second the workers actually got (task cpu/wall): {e_cpu:.1%}")
     print("('task cpu/wall': CPU time of the tasks over their wall time; below 100 % when other processes take "
-          "the cores, as on a shared machine)")
+          "the cores, as on a shared machine. 'task cpu s': the tasks' own CPU seconds (Ray's own processes "
+          "not included); 'drape cpu s': the drapes' (n/a before issue 20))")
+    if ratios:
+        print("(cur/base: current / baseline; samples/h and samples/core-h above 1 is faster)")
     return 0
 
 

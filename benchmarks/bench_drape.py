@@ -175,7 +175,9 @@ def summarise(rows: list[dict]) -> dict:
 
 
 def _fmt(v, spec: str) -> str:
-    return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "n/a".rjust(int(spec.split(".")[0] or 0))
+    return format(v, spec)
 
 
 def print_table(payload: dict) -> None:
