@@ -56,6 +56,23 @@ def checkout(rev: str, repo: Path = REPO):
         _git("worktree", "prune", repo=repo)
 
 
+def enter(stack: contextlib.ExitStack, rev: str | None) -> tuple[Path, str] | None:
+    """:func:`checkout` of ``rev`` held open by ``stack``; None when ``rev`` is None. A bad
+    revision raises BaselineError, which :func:`run_main` turns into one line and exit 2."""
+    return stack.enter_context(checkout(rev)) if rev else None
+
+
+def run_main(main) -> int:
+    """A benchmark's ``main()``, with a BaselineError as one line on stderr and exit status 2."""
+    import sys
+
+    try:
+        return main()
+    except BaselineError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
 def worker_env(code: Path) -> dict:
     """This environment with PYTHONPATH set to ``code`` alone (so no other
     checkout's garment_ops is imported)."""

@@ -139,13 +139,9 @@ def main(argv=None) -> int:
     try:
         with contextlib.ExitStack() as stack:
             codes = [("current", REPO)]
-            if args.baseline:
-                try:
-                    path, sha = stack.enter_context(baseline.checkout(args.baseline))
-                except baseline.BaselineError as exc:
-                    print(f"error: {exc}", file=sys.stderr)
-                    return 2
-                codes = [(f"base {sha}", path), ("current", REPO)]
+            base = baseline.enter(stack, args.baseline)
+            if base:
+                codes = [(f"base {base[1]}", base[0]), ("current", REPO)]
             for k, w in enumerate(int(w) for w in args.workers.split(",")):
                 for label, code in codes if k % 2 == 0 else codes[::-1]:  # alternate who goes first
                     print(f"  building with {label}, {w} worker(s) ...", file=sys.stderr, flush=True)
@@ -209,4 +205,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    import baseline  # beside this file: the script's folder is on sys.path
+
+    sys.exit(baseline.run_main(main))

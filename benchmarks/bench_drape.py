@@ -223,13 +223,9 @@ def main(argv=None) -> int:
 
     t0 = time.perf_counter()
     with contextlib.ExitStack() as stack:
-        if args.baseline:
-            try:
-                path, sha = stack.enter_context(baseline.checkout(args.baseline))
-            except baseline.BaselineError as exc:
-                print(f"error: {exc}", file=sys.stderr)
-                return 2
-            runners = [Subprocess(f"base {sha}", path, args.resolution), Subprocess("current", REPO, args.resolution)]
+        base = baseline.enter(stack, args.baseline)
+        if base:
+            runners = [Subprocess(f"base {base[1]}", base[0], args.resolution), Subprocess("current", REPO, args.resolution)]
         else:
             sys.path.insert(0, str(REPO))
             runners = [InProcess(args.resolution)]
@@ -265,4 +261,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    import baseline  # beside this file: the script's folder is on sys.path
+
+    sys.exit(baseline.run_main(main))

@@ -88,18 +88,23 @@ def main(argv=None) -> int:
     o = out["one_at_a_time"]
     out["speedup_one_cpu"] = o["skimage"]["cpu_ms"] / o["numpy"]["cpu_ms"]
     out["speedup_one_wall"] = o["skimage"]["wall_ms"] / o["numpy"]["wall_ms"]
-    if args.json:
-        print(json.dumps(out, indent=1))
-        return 0
-    print(f"HOG of {len(sk)} real {sk.shape[1]}x{sk.shape[2]} sketches from {args.store}, "
-          f"median of {args.repeats} x {len(sk)} (one at a time) / {args.repeats} (batch); ms per sketch")
-    print(f"{'':24s}{'CPU ms':>9s}{'wall ms':>9s}")
-    for label, r in (("skimage, one at a time", o["skimage"]), ("numpy, one at a time", o["numpy"]),
-                     (f"numpy, batch of {len(sk)}", out["batch_numpy"])):
-        print(f"{label:24s}{r['cpu_ms']:9.2f}{r['wall_ms']:9.2f}")
-    print(f"speed-up one at a time: {out['speedup_one_cpu']:.1f}x CPU, {out['speedup_one_wall']:.1f}x wall; "
-          f"max |numpy - skimage| {out['max_abs_diff']:.2g}")
+    print(json.dumps(out, indent=1) if args.json else _table(out, sk, args), flush=True)
     return 0
+
+
+def _table(out: dict, sk, args) -> str:
+    """The human summary of ``out``."""
+    o = out["one_at_a_time"]
+    rows = [(label, r) for label, r in (("skimage, one at a time", o["skimage"]), ("numpy, one at a time", o["numpy"]),
+                                        (f"numpy, batch of {len(sk)}", out["batch_numpy"]))]
+    return "\n".join([
+        f"HOG of {len(sk)} real {sk.shape[1]}x{sk.shape[2]} sketches from {args.store}, "
+        f"median of {args.repeats} x {len(sk)} (one at a time) / {args.repeats} (batch); ms per sketch",
+        f"{'':24s}{'CPU ms':>9s}{'wall ms':>9s}",
+        *(f"{label:24s}{r['cpu_ms']:9.2f}{r['wall_ms']:9.2f}" for label, r in rows),
+        f"speed-up one at a time: {out['speedup_one_cpu']:.1f}x CPU, {out['speedup_one_wall']:.1f}x wall; "
+        f"max |numpy - skimage| {out['max_abs_diff']:.2g}",
+    ])
 
 
 if __name__ == "__main__":

@@ -100,6 +100,11 @@ def head():
     pytest.importorskip("ray")
     tmp = tempfile.mkdtemp(prefix="ghead", dir="/tmp")
     gcs, dash = free_port(), free_port()
+    # the agent's ports too: its HTTP port (the one jobs are submitted through) is 52365 by
+    # default, and another Ray on the machine (the service a parallel worker runs) may hold it:
+    # the agent then runs without HTTP and no job is ever accepted
+    agent = [f"--dashboard-agent-listen-port={free_port()}", f"--dashboard-agent-grpc-port={free_port()}",
+             f"--runtime-env-agent-port={free_port()}", f"--metrics-export-port={free_port()}"]
     env = {**os.environ, "TMPDIR": tmp, "RAY_TMPDIR": tmp, "RAY_USAGE_STATS_ENABLED": "0",
            "RAY_AUTH_MODE": "disabled", "MLFLOW_DISABLE_TELEMETRY": "true",
            "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
@@ -107,7 +112,7 @@ def head():
     proc = subprocess.Popen(
         [str(BIN / "ray"), "start", "--head", "--block", "--node-ip-address=127.0.0.1", f"--port={gcs}",
          "--dashboard-host=127.0.0.1", f"--dashboard-port={dash}", "--num-cpus=2", f"--temp-dir={tmp}/ray",
-         "--disable-usage-stats", "--include-dashboard=true"],
+         "--disable-usage-stats", "--include-dashboard=true", *agent],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
     )
     url = f"http://127.0.0.1:{dash}"
@@ -132,7 +137,7 @@ def head():
 def _wait_for_job_agent(url: str, proc: subprocess.Popen, t0: float) -> None:
     """Until the head accepts a job. Its dashboard answers before the head node's job agent
     has registered; a submission then waits 10 s and fails with "No available agent to
-    submit job, please try again later" (seen beside a parallel test worker). A no-op job
+    submit job, please try again later" (seen under load). A no-op job
     accepted means the agent is there."""
     import json
 
