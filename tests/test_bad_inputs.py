@@ -35,17 +35,44 @@ MAX_RSS_MB = 1500
 """Peak-memory guard per command (the 1M-vertex OBJ took 4 GB)."""
 
 
+_LAUNCHER = r"""
+import os, signal, sys
+pid = os.fork()
+if pid == 0:
+    os.execv(sys.executable, [sys.executable, "-m", "garment_ops.cli", *sys.argv[2:]])
+_, status, ru = os.wait4(pid, 0)
+with open(sys.argv[1], "w") as f:
+    f.write(str(ru.ru_maxrss))
+if os.WIFSIGNALED(status):
+    signal.signal(os.WTERMSIG(status), signal.SIG_DFL)
+    os.kill(os.getpid(), os.WTERMSIG(status))
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+"""Runs ``garment`` as a grandchild and writes its peak RSS (KiB) to argv[1].
+
+A direct child's ``ru_maxrss`` is not its own: Linux keeps the high-water mark of
+the memory the child had before ``exec``, which for a (v)forked child is the
+pytest worker's. After a worker had run a 1.5 GB test, every command here
+"peaked" at 1543 MB. Forked from this small launcher, the command's figure is
+its own (measured: 10.6 MB for ``python -c pass`` beside a 1.6 GB parent, against
+1612 MB as a direct child).
+"""
+
+
 def run_cli(args, cwd, stdout_path=None, env=None):
     """Run ``garment ARGS``; returns (exit code, stdout, stderr, seconds, peak RSS MB)."""
     out = open(stdout_path or os.path.join(cwd, ".stdout"), "wb")
     err_path = os.path.join(cwd, ".stderr")
+    rss_path = os.path.join(cwd, ".peak_rss")
+    if os.path.exists(rss_path):
+        os.remove(rss_path)
     with open(err_path, "wb") as err:
         t0 = time.monotonic()
-        p = subprocess.Popen([sys.executable, "-m", "garment_ops.cli", *map(str, args)], cwd=cwd, stdout=out,
+        p = subprocess.Popen([sys.executable, "-c", _LAUNCHER, rss_path, *map(str, args)], cwd=cwd, stdout=out,
                              stderr=err, env={**os.environ, "PYTHONPATH": str(REPO), **(env or {})},
                              start_new_session=True)
         while True:
-            pid, status, ru = os.wait4(p.pid, os.WNOHANG)
+            pid, status, _ = os.wait4(p.pid, os.WNOHANG)
             if pid:
                 break
             if time.monotonic() - t0 > MAX_SECONDS:
@@ -58,7 +85,8 @@ def run_cli(args, cwd, stdout_path=None, env=None):
         seconds = time.monotonic() - t0
     out.close()
     stdout = "" if out.name == "/dev/full" else Path(out.name).read_text(errors="replace")
-    return p.returncode, stdout, Path(err_path).read_text(errors="replace"), seconds, ru.ru_maxrss / 1024
+    rss_mb = int(Path(rss_path).read_text()) / 1024
+    return p.returncode, stdout, Path(err_path).read_text(errors="replace"), seconds, rss_mb
 
 
 def assert_one_line_error(args, cwd, fragment=None, **kw):
