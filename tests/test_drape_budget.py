@@ -10,6 +10,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -66,6 +67,8 @@ from garment_ops.patterns import make_sample
 body = make_body(None)
 sample = make_sample("skirt", measurements=measure(body), resolution="coarse")
 d = Draper(); d.warm_up()
+print("ready", flush=True)
+sys.stdin.readline()  # the parent says go once its busy loops (if any) are running
 w0, c0 = time.perf_counter(), time.process_time()
 r = d.drape(sample, body, settings=dataclasses.replace(DrapeSettings(), budget_s=float(sys.argv[1])), retry=False)
 print(json.dumps({"reason": r.reason, "frames": r.frames,
@@ -73,12 +76,39 @@ print(json.dumps({"reason": r.reason, "frames": r.frames,
 """
 
 
-def _drape_child(budget: float, core: int) -> dict:
+def _drape_child(budget: float, core: int, busy_loops: int = 0) -> dict:
+    """One drape in a child pinned to ``core``; ``busy_loops`` busy loops are started on that
+    core once the child has imported and warmed up, so they compete with the drape itself
+    (placement, model build and frames: what the budget counts) but not with its imports and
+    kernel loading, which at a quarter of a core took most of this test's minutes. Returns
+    the child's JSON line."""
+    import tempfile
+
     env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
-    r = subprocess.run([sys.executable, "-c", _CHILD, str(budget), str(core)], capture_output=True, text=True,
-                       timeout=300, env=env, cwd=REPO)
-    assert r.returncode == 0, r.stderr[-2000:]
-    return json.loads(r.stdout.strip().splitlines()[-1])
+    with tempfile.TemporaryFile("w+") as err:
+        child = subprocess.Popen([sys.executable, "-c", _CHILD, str(budget), str(core)], stdin=subprocess.PIPE,
+                                 stdout=subprocess.PIPE, stderr=err, text=True, env=env, cwd=REPO)
+        busy = []
+        try:
+            for line in child.stdout:  # warp may print its banner first
+                if line.strip() == "ready":
+                    break
+            busy = [subprocess.Popen([sys.executable, "-c",
+                                      f"import os\nos.sched_setaffinity(0, {{{core}}})\nwhile True: pass"],
+                                     start_new_session=True) for _ in range(busy_loops)]
+            if busy:
+                time.sleep(0.5)  # they are spinning on the core before the drape starts
+            out, _ = child.communicate("go\n", timeout=300)
+        finally:
+            for b in busy:
+                b.kill()
+                b.wait(10)
+            if child.poll() is None:
+                child.kill()
+                child.wait(10)
+        err.seek(0)
+        assert child.returncode == 0, err.read()[-2000:]
+    return json.loads(out.strip().splitlines()[-1])
 
 
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="needs CPU affinity")
@@ -94,14 +124,7 @@ def test_a_tight_budget_ends_the_same_way_under_competing_busy_loops():
     core = sorted(os.sched_getaffinity(0))[-1]
     budget = 6.0
     quiet = _drape_child(budget, core)
-    busy = [subprocess.Popen([sys.executable, "-c", f"import os\nos.sched_setaffinity(0, {{{core}}})\nwhile True: pass"],
-                             start_new_session=True) for _ in range(3)]
-    try:
-        loaded = _drape_child(budget, core)
-    finally:
-        for b in busy:
-            b.kill()
-            b.wait(10)
+    loaded = _drape_child(budget, core, busy_loops=3)
     assert loaded["cpu_share"] < 0.5, loaded  # the busy loops really took most of the core
     assert quiet["reason"] == loaded["reason"] == "timeout", (quiet, loaded)
     # a wall-clock budget gives about cpu_share x the frames (1 vs 31 measured); CPU time per frame
