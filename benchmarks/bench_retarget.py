@@ -67,7 +67,7 @@ def main(argv=None) -> int:
     from garment_ops.learn.features import hog_features
     from garment_ops.learn.retarget import DEFAULT_MAX_ITER, DEFAULT_PROXIMITY, retarget
     from garment_ops.patterns import make_sample
-    from garment_ops.sketch import SketchConfig, render_sketch
+    from garment_ops.sketch import render_sketch
     from workflows.retarget import load_model
 
     model, source = load_model(args.type, mlflow_uri=args.mlflow_uri, alias=args.alias, model_dir=args.model)
@@ -78,7 +78,7 @@ def main(argv=None) -> int:
     s = read_samples(args.store, args.type, rows_idx)
     resolution = idx.attrs.get("resolution", "coarse")
     faces = model.template.faces
-    scfg = SketchConfig(size=model.sketch_px)
+    scfg = model.sketch_config()
     draper = Draper(DrapeSettings(budget_s=args.budget_s))
     log(f"model {source}; {len(s)} {args.type} test samples x {args.bodies} bodies; warming the simulator ...")
     compile_s = draper.warm_up()

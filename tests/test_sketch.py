@@ -17,7 +17,7 @@ from garment_ops.sketch import (
 )
 from garment_ops.sketch.shapes import fold_cylinder, rotate_x, skirt, sphere, torus, tube
 
-CFG = SketchConfig()
+CFG = SketchConfig(framing="fit")  # analytic shapes of any size: the scale-free rule (body framing: test_sketch_framing)
 
 
 def dark(img, level=0.5):
@@ -61,7 +61,7 @@ def test_sphere_gives_its_silhouette_and_no_suggestive_contours():
     v, f = sphere(0.3, 40)
     kinds = {st.kind for st in extract_strokes(v, f)}
     assert kinds == {"contour"}
-    img = render_sketch(v, f)
+    img = render_sketch(v, f, CFG)
     assert img.shape == (224, 224) and img.dtype == np.float32
     assert img.min() < 0.1 and img.max() == pytest.approx(1.0)
     px = dark(img)
@@ -81,7 +81,7 @@ def test_torus_gives_outer_silhouette_and_inner_contour():
     v, f = torus(major, minor)
     kinds = [st.kind for st in extract_strokes(v, f)]
     assert set(kinds) == {"contour"}
-    img = render_sketch(v, f)
+    img = render_sketch(v, f, CFG)
     px = dark(img)
     to_px = pixel_transform(v, f)
     centre = to_px(np.zeros((1, 2)))[0]
@@ -122,7 +122,7 @@ def test_fold_cylinder_gives_fold_lines_at_the_folds():
     central = expected[np.abs(expected) < 0.6 * radius]
     assert len(central) >= 4
     to_px = pixel_transform(v, f)
-    img = render_sketch(v, f)
+    img = render_sketch(v, f, CFG)
     row = img.shape[0] // 2
     cols = np.flatnonzero(img[row] < 0.5) + 0.5
     exp_px = to_px(np.stack([central, np.zeros_like(central)], axis=1))[:, 0]
@@ -143,7 +143,7 @@ def test_far_side_of_a_tilted_open_tube_is_hidden():
     radius, height, tilt = 0.2, 0.5, 25.0
     v0, f = tube(radius, height, n_around=96, n_along=30)
     v = rotate_x(v0, tilt)  # the top tilts away: the bottom opening faces the camera
-    img = render_sketch(v, f)
+    img = render_sketch(v, f, CFG)
     to_px = pixel_transform(v, f)
     px = dark(img)
     th = np.linspace(-np.pi, np.pi, 721)
@@ -167,26 +167,26 @@ def test_far_side_of_a_tilted_open_tube_is_hidden():
 
 def test_two_sided_orientation_does_not_matter():
     v, f = skirt(seed=1)
-    a = render_sketch(v, f)
-    b = render_sketch(v, f[:, ::-1].copy())
+    a = render_sketch(v, f, CFG)
+    b = render_sketch(v, f[:, ::-1].copy(), CFG)
     assert np.abs(a - b).max() < 1e-6
 
 
 @pytest.mark.parametrize("scale", [0.01, 7.5])
 def test_scaling_and_moving_a_mesh_does_not_change_its_sketch(scale):
     v, f = skirt(seed=2)
-    a = render_sketch(v, f)
-    b = render_sketch(v * scale + np.array([3.0, -2.0, 1.0]), f)
+    a = render_sketch(v, f, CFG)
+    b = render_sketch(v * scale + np.array([3.0, -2.0, 1.0]), f, CFG)
     assert np.mean(np.abs(a - b)) < 1e-3
     assert np.mean(np.abs(a - b) > 0.25) < 1e-3
 
 
 def test_same_seed_same_augmented_sketch():
     v, f = skirt(seed=3)
-    a = render_sketch(v, f, augment_seed=11)
-    b = render_sketch(v, f, augment_seed=11)
-    c = render_sketch(v, f, augment_seed=12)
-    plain = render_sketch(v, f)
+    a = render_sketch(v, f, CFG, augment_seed=11)
+    b = render_sketch(v, f, CFG, augment_seed=11)
+    c = render_sketch(v, f, CFG, augment_seed=12)
+    plain = render_sketch(v, f, CFG)
     assert np.array_equal(a, b)
     assert np.abs(a - c).mean() > 1e-3
     assert np.abs(a - plain).mean() > 1e-3
@@ -197,7 +197,7 @@ def test_same_seed_same_augmented_sketch():
 def test_framing_keeps_proportions_long_and_short_skirts_differ():
     long_v, long_f = skirt(length=0.9, hem=0.32, seed=0)
     short_v, short_f = skirt(length=0.35, hem=0.22, seed=0)
-    a, b = render_sketch(long_v, long_f), render_sketch(short_v, short_f)
+    a, b = render_sketch(long_v, long_f, CFG), render_sketch(short_v, short_f, CFG)
 
     def box(img):
         p = dark(img)
@@ -216,8 +216,8 @@ def test_framing_keeps_proportions_long_and_short_skirts_differ():
 
 def test_config_size_and_line_width():
     v, f = sphere(1.0, 24)
-    thin = render_sketch(v, f, SketchConfig(size=128, line_width=1.0))
-    thick = render_sketch(v, f, SketchConfig(size=128, line_width=4.0))
+    thin = render_sketch(v, f, SketchConfig(size=128, line_width=1.0, framing="fit"))
+    thick = render_sketch(v, f, SketchConfig(size=128, line_width=4.0, framing="fit"))
     assert thin.shape == (128, 128)
     ratio = (1 - thick).sum() / (1 - thin).sum()
     assert 3.0 < ratio < 5.0
@@ -237,11 +237,11 @@ def test_config_round_trips_through_json():
 
 def test_hog_descriptor():
     v, f = sphere(1.0, 24)
-    img = render_sketch(v, f)
+    img = render_sketch(v, f, CFG)
     d = hog_descriptor(img)
     assert d.shape == (6084,) and d.dtype == np.float32
     assert hog_distance(img, img) == 0.0
-    assert hog_distance(d, hog_descriptor(render_sketch(*torus()))) > 0.5
+    assert hog_distance(d, hog_descriptor(render_sketch(*torus(), CFG))) > 0.5
     with pytest.raises(GarmentError):
         hog_descriptor(np.zeros((10, 10, 3)))
 
@@ -257,7 +257,7 @@ def test_hog_descriptor():
 )
 def test_bad_meshes_raise_mesh_error(verts, faces):
     with pytest.raises(MeshError):
-        render_sketch(verts, faces)
+        render_sketch(verts, faces, CFG)
 
 
 def test_inside_seen_through_an_opening_has_its_fold_lines():
@@ -314,7 +314,7 @@ def test_a_draped_skirt_reads_as_silhouette_hem_and_vertical_folds():
     left = min(st.points[:, 0].min() for st in kinds["contour"])
     right = max(st.points[:, 0].max() for st in kinds["contour"])
     assert left < v[:, 0].min() + 0.01 and right > v[:, 0].max() - 0.01
-    img = render_sketch(v, f)
+    img = render_sketch(v, f, CFG)
     ink = (img < 0.5).mean()
     assert 0.02 < ink < 0.12  # a line drawing, not a filled shape or an empty page
 
@@ -333,8 +333,8 @@ def test_seams_repeated_for_uvs_are_welded_not_drawn():
     v2 = np.concatenate([v, v[seam]])
     f2 = np.where((column == c)[:, None], remap[f], f)
     assert np.sum(np.isin(f2, remap[seam])) > 0 and np.sum(np.isin(f2, seam)) > 0
-    a = render_sketch(v, f)
-    b = render_sketch(v2, f2)
+    a = render_sketch(v, f, CFG)
+    b = render_sketch(v2, f2, CFG)
     assert np.mean(np.abs(a - b)) < 1e-3
-    unwelded = render_sketch(v2, f2, SketchConfig(weld_tolerance=0.0))
+    unwelded = render_sketch(v2, f2, SketchConfig(weld_tolerance=0.0, framing="fit"))
     assert np.mean(np.abs(a - unwelded)) > 2e-3  # the seam would be drawn

@@ -40,6 +40,7 @@ def mesh_path(tmp_path_factory):
     import trimesh
 
     v, f = skirt(seed=5)
+    v = v + np.array([0.0, 0.0, 1.0])  # waist at 1 m: a skirt on the body, inside the body window
     p = tmp_path_factory.mktemp("sketch") / "drape.obj"
     trimesh.Trimesh(v, f, process=False).export(p)
     return p
@@ -102,6 +103,7 @@ def test_non_manifold_mesh_renders_with_one_warning(tmp_path):
     import trimesh
 
     v, f = skirt(seed=5)
+    v = v + np.array([0.0, 0.0, 1.0])
     a, b = f[0, 0], f[0, 1]  # a fin on the first face's edge: three faces share (a, b)
     v = np.vstack([v, v[a] + np.cross(v[b] - v[a], [0.0, 0.0, 1.0])])
     f = np.vstack([f, [[a, b, len(v) - 1]]])
@@ -113,6 +115,19 @@ def test_non_manifold_mesh_renders_with_one_warning(tmp_path):
     assert len(lines) == 1 and "warning" in lines[0] and "1 non-manifold edge " in lines[0], res.stderr
     assert json.loads(res.stdout)["non_manifold_edges"] == 1 and out.exists()
     assert "wrote" in garment("render", mesh, "--out", out).stdout
+
+
+def test_a_mesh_outside_the_body_window_is_one_clear_line_and_renders_with_fit(tmp_path):
+    import trimesh
+
+    v, f = skirt(seed=5)  # waist at z = 0, hanging below the floor: not in the body's frame
+    mesh, out = tmp_path / "low.obj", tmp_path / "low.png"
+    trimesh.Trimesh(v, f, process=False).export(mesh)
+    res = garment("render", mesh, "--out", out)
+    assert_clean_error(res)
+    assert "outside the body window" in res.stderr and "--framing fit" in res.stderr and not out.exists()
+    res = garment("render", mesh, "--out", out, "--framing", "fit", "--json")
+    assert res.returncode == 0 and json.loads(res.stdout)["framing"] == "fit" and out.exists()
 
 
 def test_manifold_mesh_renders_without_warning(mesh_path, tmp_path):

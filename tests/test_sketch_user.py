@@ -18,7 +18,7 @@ from garment_ops.sketch import (
 )
 from garment_ops.sketch.shapes import skirt
 
-CFG = SketchConfig()
+CFG = SketchConfig(framing="fit")  # drawings of any size and place: the fit rule (body framing: test_sketch_framing)
 
 
 @pytest.fixture(scope="module")

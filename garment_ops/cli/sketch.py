@@ -31,6 +31,8 @@ def register(subparsers) -> None:
     r.add_argument("--augment", type=seed_arg, default=None, metavar="SEED", help="seeded hand-made look")
     r.add_argument("--size", type=int, default=224, help="image side in pixels (default 224)")
     r.add_argument("--line-width", type=float, default=None, help="line width in pixels (default 2)")
+    r.add_argument("--framing", choices=("body", "fit"), default="body",
+                   help="body (default): the image is the body window (1.6 m a side, 140 px/m at 224 px; the mesh in the body's frame, metres); fit: scale-free, the drawing's diagonal fills the image")
     r.add_argument("--json", action="store_true", help="print a JSON summary")
     r.set_defaults(handler=_render)
 
@@ -39,6 +41,8 @@ def register(subparsers) -> None:
     n.add_argument("--out", type=Path, required=True, help="output PNG")
     n.add_argument("--size", type=int, default=224, help="image side in pixels (default 224)")
     n.add_argument("--line-width", type=float, default=None, help="line width in pixels (default 2)")
+    n.add_argument("--framing", choices=("body", "fit"), default="body",
+                   help="body (default): the image is read at the canvas's scale (the whole image is the body window); fit: scale-free, the drawing's diagonal fills the image")
     n.add_argument("--json", action="store_true", help="print a JSON summary")
     n.set_defaults(handler=_normalize)
 
@@ -51,7 +55,7 @@ def register(subparsers) -> None:
 def _config(args):
     from garment_ops.sketch import SketchConfig
 
-    kw = {"size": args.size}
+    kw = {"size": args.size, "framing": args.framing}
     if args.line_width is not None:
         kw["line_width"] = args.line_width
     return SketchConfig(**kw)
@@ -85,6 +89,7 @@ def _render(args: argparse.Namespace) -> int:
         "vertices": int(len(verts)),
         "faces": int(len(faces)),
         "size": config.size,
+        "framing": config.framing,
         "augment_seed": args.augment,
         "ink_fraction": round(ink, 5),
         "non_manifold_edges": bad,
@@ -105,7 +110,7 @@ def _normalize(args: argparse.Namespace) -> int:
     config = _config(args)
     img = normalize_user_sketch(args.image, config)
     save_png(img, args.out)
-    payload = {"in": str(args.image), "out": str(args.out), "size": config.size}
+    payload = {"in": str(args.image), "out": str(args.out), "size": config.size, "framing": config.framing}
     emit(f"wrote {args.out} ({config.size}x{config.size}), normalised from {args.image}", payload, args.json)
     return 0
 

@@ -34,7 +34,7 @@ def build_sample(config: BuildConfig, draper, grp, garment_type: str, index: int
     """Make, drape, sketch and write sample ``index``; returns a summary dict
     (status, reason, seconds by phase). A finished sample is left alone."""
     from garment_ops.patterns import params as P
-    from garment_ops.sketch import SketchConfig, render_sketch
+    from garment_ops.sketch import render_sketch
 
     t_start = time.perf_counter()
     current = int(grp["status"][index])
@@ -67,7 +67,7 @@ def build_sample(config: BuildConfig, draper, grp, garment_type: str, index: int
     t0 = time.perf_counter()
     if result.verts is not None and np.all(np.isfinite(result.verts)):
         try:
-            cfg = SketchConfig(size=config.sketch_size)
+            cfg = S.sketch_config_of_group(grp)
             sketches = np.stack([render_sketch(result.verts, result.faces, cfg, augment_seed=a) for a in spec.augment_seeds])
         except (GarmentError, ValueError, IndexError) as exc:
             if status == S.OK:

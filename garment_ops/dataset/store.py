@@ -226,13 +226,30 @@ def type_attrs(config, garment_type: str) -> dict:
         "beta_bound": BETA_BOUND,
         "verts_unit": "m",
         "sketches": {"count": config.sketches_per_drape, "size": config.sketch_size, "white": 255,
-                     "first_is_clean": True},
+                     "first_is_clean": True, "identity": _sketch_identity(config.sketch_size)},
         "stats_names": stats_names(),
         "reason_codes": reason_codes(),
         "reason_texts": reason_texts(),
         "status_codes": list(STATUS_NAMES),
         "split_codes": ["train", "test"],
     })
+
+
+def _sketch_identity(size: int) -> dict:
+    from garment_ops.sketch import SketchConfig, sketch_identity
+
+    return sketch_identity(SketchConfig(size=int(size)))
+
+
+def sketch_config_of_group(grp):
+    """The SketchConfig that drew (and draws more of) a type group's sketches.
+
+    A store from before sketch identities were recorded drew with the fit rule, and a
+    build that grows it keeps drawing that way, so one array never mixes framings.
+    """
+    from garment_ops.sketch import identity_of_store, sketch_config_of
+
+    return sketch_config_of(identity_of_store(dict(grp.attrs)))
 
 
 def _create_arrays(grp, n: int, attrs: dict, config) -> None:

@@ -13,6 +13,7 @@ import numpy as np
 
 from garment_ops.dataset import store as S
 from garment_ops.errors import GarmentError
+from garment_ops.sketch.identity import identity_of_store
 
 SPLITS = ("train", "val", "test", "all")
 
@@ -51,7 +52,7 @@ class TypeIndex:
         return {"store": self.url, "code_version": self.root_attrs.get("code_version"), "seed": cfg.get("seed"),
                 "resolution": self.attrs.get("resolution"), "samples": self.n_samples, "ok": self.n_ok,
                 "train": int(len(self.train)), "val": int(len(self.val)), "test": int(len(self.test)),
-                "n_vertices": int(self.attrs.get("n_vertices", 0))}
+                "n_vertices": int(self.attrs.get("n_vertices", 0)), "sketch": identity_of_store(self.attrs)}
 
 
 def type_group(url: str, garment_type: str, storage_options: dict | None = None):
@@ -104,13 +105,15 @@ class Samples:
     """(n, V, 3) float32 metres."""
     sketches: np.ndarray | None = None
     """(n, A, S, S) uint8, white = 255; A views: 0 clean, then augmented."""
+    sketch_identity: dict | None = None
+    """What drew the sketches (:mod:`garment_ops.sketch.identity`); None without sketches."""
 
     def __len__(self) -> int:
         return int(len(self.index))
 
     def subset(self, rows: np.ndarray) -> "Samples":
         return Samples(self.index[rows], self.params[rows], self.material[rows], self.betas[rows], self.verts[rows],
-                       None if self.sketches is None else self.sketches[rows])
+                       None if self.sketches is None else self.sketches[rows], self.sketch_identity)
 
 
 def read_samples(url: str, garment_type: str, index: np.ndarray, *, sketches: bool = True,
@@ -126,7 +129,7 @@ def read_samples(url: str, garment_type: str, index: np.ndarray, *, sketches: bo
         return np.asarray(arr.oindex[(idx,) + (slice(None),) * (arr.ndim - 1)])
 
     out = Samples(idx, take("params"), take("material"), take("betas"), take("verts").astype(np.float32),
-                  take("sketches") if sketches else None)
+                  take("sketches") if sketches else None, identity_of_store(dict(grp.attrs)) if sketches else None)
     if not (np.isfinite(out.verts).all() and np.isfinite(out.params).all() and np.isfinite(out.betas).all()):
         bad = idx[~(np.isfinite(out.verts).all((1, 2)) & np.isfinite(out.params).all(1))]
         raise GarmentError(f"{garment_type} samples {bad[:5].tolist()} of {url} are marked ok but hold NaN values "

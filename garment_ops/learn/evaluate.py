@@ -144,6 +144,7 @@ def evaluate(model: GarmentModel, s: Samples, baselines: Baselines | None = None
                            f"{model.pca.mean.size // 3}: evaluate on a store of the same resolution")
     if s.sketches.shape[-1] != model.sketch_px:
         raise GarmentError(f"the store's sketches are {s.sketches.shape[-1]} px, the model takes {model.sketch_px}")
+    model.check_sketches(s.sketch_identity, f"the store's {model.garment_type} sketches")
     clean = s.sketches[:, 0]
     x_clean = model.sketch_inputs(clean)
     out: dict = {"n": int(len(s))}

@@ -364,6 +364,27 @@ class GarmentModel:
         self._pca_comp = torch.tensor(np.array(pca.components, np.float32))
         self.net.eval()
 
+    # ------------------------------------------------------------ sketches
+    def sketch_identity(self) -> dict:
+        """What drew the sketches this model learned from (the fit framing for models
+        trained before identities were recorded)."""
+        from garment_ops.sketch.identity import identity_or_legacy
+
+        return identity_or_legacy(self.meta.get("data", {}).get("sketch"), self.sketch_px)
+
+    def sketch_config(self):
+        """The SketchConfig that draws and normalises sketches the way this model learned them."""
+        from garment_ops.sketch.identity import sketch_config_of
+
+        return sketch_config_of(self.sketch_identity(), self.sketch_px)
+
+    def check_sketches(self, identity: dict | None, what: str = "these sketches") -> None:
+        """Refuse sketches drawn with another framing (one clear GarmentError)."""
+        if identity is not None:
+            from garment_ops.sketch.identity import check_framing
+
+            check_framing(identity, self.sketch_identity(), what)
+
     # ------------------------------------------------------------ conversions
     def m_target(self, verts: np.ndarray) -> np.ndarray:
         """(n, V, 3) metres -> (n, k) float32: the M the networks learn."""

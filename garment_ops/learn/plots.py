@@ -63,12 +63,12 @@ def error_histograms(errors: dict[str, np.ndarray], path: str | Path, title: str
 def interpolation_strip(model: GarmentModel, sketch_a: np.ndarray, sketch_b: np.ndarray, path: str | Path,
                         steps: int = 7) -> Path:
     """Interpolate the latent codes of two sketches and draw each decoded mesh as a sketch."""
-    from garment_ops.sketch import SketchConfig, render_sketch
+    from garment_ops.sketch import render_sketch
 
     za, zb = model.encode_sketch(np.stack([sketch_a, sketch_b]))
     ts = np.linspace(0.0, 1.0, steps)
     preds = model.decode(np.stack([(1 - t) * za + t * zb for t in ts]))
-    cfg = SketchConfig(size=model.sketch_px)
+    cfg = model.sketch_config()
     plt = _plt()
     fig, axes = plt.subplots(1, steps + 2, figsize=(1.6 * (steps + 2), 2.0), dpi=110)
     for ax, img, label in ((axes[0], sketch_a, "input A"), (axes[-1], sketch_b, "input B")):

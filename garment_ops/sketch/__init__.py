@@ -9,11 +9,13 @@ same framing, line width and contrast; HOG descriptors compare sketches.
 Camera: orthographic, frontal, looking along +y (the body faces -y); image
 right = world +x (the model's left), image up = world +z.
 
-Framing rule (the same for rendered and hand-drawn sketches): uniform scale so
-that the bounding-box diagonal of the drawn lines spans ``fill * size`` pixels,
-centred in the image. It keeps every proportion a designer draws (a long skirt
-is a tall picture, a short one a wide, low one) and loses only absolute size,
-which a hand-drawn sketch cannot carry; see :mod:`garment_ops.sketch.strokes`.
+Framing (the same for rendered and hand-drawn sketches): by default the image is
+a fixed window of the body's frame (1.6 m a side around the body, 140 px/m at 224
+px), so a drawing keeps its absolute size and position and a designer draws over the
+mannequin at that scale; the older fit rule (bounding-box diagonal = ``fill * size``,
+scale-free) stays available. See :mod:`garment_ops.sketch.strokes`. What drew a set
+of sketches is its identity (:mod:`garment_ops.sketch.identity`); models refuse
+sketches of another framing.
 
 API (all pure; nothing runs at import)::
 
@@ -21,7 +23,9 @@ API (all pure; nothing runs at import)::
     extract_strokes(verts, faces, config) -> [Stroke]    # visible lines, world (x, z)
     render_sketch(verts, faces, config, augment_seed=None) -> (S, S) float32, white = 1
     augment_strokes(strokes, config, rng) -> (strokes, width_scale, blur)
-    normalize_user_sketch(image_or_path, config) -> (S, S) float32, white = 1
+    normalize_user_sketch(image_or_path, config, fit=False) -> (S, S) float32, white = 1
+    window_transform(config) -> (s px/m, t)               # world (x, z) -> pixels, body framing
+    sketch_identity(config), check_framing(a, b)          # what drew a set of sketches
     hog_descriptor(img) -> (6084,) float32 for 224 x 224;  hog_distance(a, b) -> float
     hog_descriptors(imgs) -> (n, 6084) float32               # vectorised, equal to scikit-image's
     save_png(img, path), load_png(path) -> (h, w) float32
@@ -33,28 +37,36 @@ from .curvature import Curvature, curvature
 from .hog import hog_descriptor, hog_descriptors, hog_distance
 from .io import SketchImageError, load_png, save_png
 from .render import VIEW, extract_strokes, render_sketch
-from .strokes import Stroke, draw_strokes, frame_strokes, frame_transform
+from .identity import SKETCH_CODE_VERSION, check_framing, identity_of_store, sketch_config_of, sketch_identity
+from .strokes import Stroke, draw_strokes, fit_strokes, frame_strokes, frame_transform, window_transform
 from .user import normalize_user_sketch
 
 __all__ = [
     "AugmentConfig",
+    "SKETCH_CODE_VERSION",
     "Curvature",
     "SketchConfig",
     "SketchImageError",
     "Stroke",
     "VIEW",
     "augment_strokes",
+    "check_framing",
     "curvature",
     "draw_strokes",
     "extract_strokes",
+    "fit_strokes",
     "frame_strokes",
     "frame_transform",
     "hog_descriptor",
     "hog_descriptors",
     "hog_distance",
+    "identity_of_store",
     "jitter_config",
     "load_png",
     "normalize_user_sketch",
     "render_sketch",
     "save_png",
+    "sketch_config_of",
+    "sketch_identity",
+    "window_transform",
 ]

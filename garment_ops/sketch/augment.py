@@ -63,8 +63,12 @@ def augment_strokes(
     overshoot = rng.uniform(*a.overshoot_px)
     break_rate = rng.uniform(0.0, a.breaks_per_100px)
     angle = np.deg2rad(rng.uniform(-a.rotate_deg, a.rotate_deg))
+    shift = rng.uniform(-a.shift_px, a.shift_px, size=2)
+    scale = float(np.exp(rng.uniform(-a.scale_jitter, a.scale_jitter)))
+    if config.framing != "body":  # the fit rule re-frames the result: no shift or scaling to keep
+        shift, scale = np.zeros(2), 1.0
     centre = np.array([0.5 * config.size, 0.5 * config.size])
-    rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    rot = scale * np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
     out: list[Stroke] = []
     for st in strokes:
         # Draw the same number of variates for every stroke: stable streams.
@@ -72,7 +76,7 @@ def augment_strokes(
         length = stroke_length(st.points)
         if length < drop_thr or (length < 40.0 and u_drop < a.drop_fraction):
             continue
-        p = resample((st.points - centre) @ rot.T + centre, 1.0)
+        p = resample((st.points - centre) @ rot.T + centre + shift, 1.0)
         closed = np.linalg.norm(st.points[0] - st.points[-1]) < 1e-6 and len(p) > 4
         if smooth > 0 and len(p) > 3:
             p = gaussian_filter1d(p, smooth, axis=0, mode="wrap" if closed else "nearest")

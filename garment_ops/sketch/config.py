@@ -11,10 +11,15 @@ import numbers
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+import numpy as np
+
 from garment_ops.errors import GarmentError
 from garment_ops.limits import MAX_SKETCH_SIDE
 
-__all__ = ["AugmentConfig", "SketchConfig"]
+__all__ = ["AugmentConfig", "FRAMINGS", "SketchConfig"]
+
+FRAMINGS = ("body", "fit")
+"""The framing rules: a fixed window of the body's frame, or fit to the drawing."""
 
 
 @dataclass(frozen=True)
@@ -46,6 +51,12 @@ class AugmentConfig:
     """The drawing is turned by up to this angle (degrees) about the image centre."""
     threshold_jitter: float = 0.5
     """Suggestive-contour thresholds are multiplied by exp(U(-j, j))."""
+    shift_px: float = 4.0
+    """Body framing: the drawing is moved by up to this much (px) in x and in y, as a
+    hand puts a garment a little off the mannequin."""
+    scale_jitter: float = 0.04
+    """Body framing: the drawing is scaled by exp(U(-j, j)) about the image centre
+    (about +-4 %: a hand's error in size, well under the 20 % between body sizes)."""
 
 
 @dataclass(frozen=True)
@@ -60,8 +71,18 @@ class SketchConfig:
     """Output image side in pixels (square)."""
     line_width: float = 2.0
     """Stroke width in output pixels (round caps and joints)."""
+    framing: str = "body"
+    """``"body"``: the image is a fixed window of the body's frame (``window``), so a
+    drawing keeps its absolute size and position (pixels per metre = size / side).
+    ``"fit"``: the drawing's bounding-box diagonal spans ``fill * size`` px, centred
+    (scale-free; the framing of stores made before the body framing)."""
+    window: tuple[float, float, float] = (0.0, 0.8, 1.6)
+    """Body framing: (centre x, centre z, side) in metres of the square the image shows.
+    The body stands on z = 0 facing -y, centred on x = 0; this window spans x in
+    [-0.8, 0.8] and z in [0, 1.6] m: every garment on every body of the shape space
+    (drapes of train-v2: x within +-0.55 m, z within [0.07, 1.51] m), at 140 px/m for 224 px."""
     fill: float = 0.85
-    """Framing: the diagonal of the drawing's bounding box spans ``fill * size`` px."""
+    """Fit framing: the diagonal of the drawing's bounding box spans ``fill * size`` px."""
     sc_threshold: float = 0.4
     """Suggestive contours need ``D_w kr * L**2 > sc_threshold`` (L: projected bbox diagonal)."""
     sc_min_angle_deg: float = 15.0
@@ -98,6 +119,11 @@ class SketchConfig:
             raise GarmentError(f"line width must be in [0.1, 32] px, got {self.line_width}")
         if not (0.1 <= self.fill <= 1.0):
             raise GarmentError(f"fill must be in [0.1, 1], got {self.fill}")
+        if self.framing not in FRAMINGS:
+            raise GarmentError(f"sketch framing must be one of {', '.join(FRAMINGS)}, got {self.framing!r}")
+        w = self.window
+        if len(w) != 3 or not all(isinstance(v, numbers.Real) and np.isfinite(v) for v in w) or not (0.1 <= w[2] <= 10):
+            raise GarmentError(f"sketch window must be (centre x, centre z, side) in metres with side in [0.1, 10], got {w!r}")
         if self.zbuffer_scale < 1 or self.supersample < 1:
             raise GarmentError("zbuffer_scale and supersample must be >= 1")
 
@@ -113,6 +139,8 @@ class SketchConfig:
         if unknown:
             raise GarmentError(f"unknown sketch config keys: {sorted(unknown)}")
         kw = dict(data)
+        if isinstance(kw.get("window"), list):
+            kw["window"] = tuple(kw["window"])
         if isinstance(kw.get("augment"), dict):
             aug_known = {f.name for f in fields(AugmentConfig)}
             bad = set(kw["augment"]) - aug_known

@@ -14,14 +14,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from garment_ops.errors import GarmentError
+
 from .augment import augment_strokes, jitter_config
 from .config import SketchConfig
 from .contours import Segments, boundary_segments, chain, mesh_edges, suggestive_mask, zero_set
 from .curvature import Curvature, check_mesh, curvature, face_normals, taubin_smooth, weld
-from .strokes import Stroke, draw_strokes, frame_strokes, frame_transform, stroke_length
+from .strokes import Stroke, draw_strokes, fit_strokes, frame_strokes, frame_transform, stroke_length
 from .visibility import rasterize_depth, visible
 
-__all__ = ["VIEW", "extract_strokes", "render_sketch"]
+__all__ = ["VIEW", "extract_strokes", "output_scale", "render_sketch"]
 
 VIEW = np.array([0.0, -1.0, 0.0])
 """Unit vector from the surface towards the (orthographic, frontal) eye."""
@@ -72,7 +74,7 @@ def extract_strokes(
 
     zb = rasterize_depth(to_px(v), v[:, 1], f, (zside, zside))
     eps = 1.0 / s  # one z-buffer pixel, in mesh units
-    s_out = config.fill * config.size / extent
+    s_out = output_scale(config, extent)
     min_len = config.min_stroke_px / s_out
 
     strokes: list[Stroke] = []
@@ -82,6 +84,15 @@ def extract_strokes(
         kind_min = max(min_len, config.min_suggestive_px / s_out) if kind == "suggestive" else min_len
         strokes.extend(_visible_runs(kind, seg, f, zb, to_px, s, eps, kind_min))
     return strokes
+
+
+def output_scale(config: SketchConfig, extent: float) -> float:
+    """Output pixels per mesh unit: fixed for the body framing (size / window side,
+    metres), ``fill * size / extent`` for the fit framing (extent: the drawing's
+    projected bounding-box diagonal)."""
+    if config.framing == "body":
+        return float(config.size) / float(config.window[2])
+    return config.fill * config.size / extent
 
 
 def _visible_runs(kind, seg: Segments, faces, zb, to_px, s, eps, min_len) -> list[Stroke]:
@@ -125,22 +136,42 @@ def render_sketch(
 ) -> np.ndarray:
     """A frontal line drawing of a mesh: (size, size) float32 in [0, 1], white = 1.
 
-    verts: (n, 3), any unit (the sketch does not depend on the mesh's scale);
-    faces: (m, 3). With ``augment_seed`` the thresholds, strokes, line width
-    and blur are varied by :mod:`~garment_ops.sketch.augment`, reproducibly.
+    verts: (n, 3) metres in the body's frame (feet on z = 0, facing -y) for the body
+    framing, which keeps size and position; any unit for the fit framing (scale-free).
+    faces: (m, 3). With ``augment_seed`` the thresholds, strokes, line width, blur
+    and (body framing) a small shift and scaling are varied by
+    :mod:`~garment_ops.sketch.augment`, reproducibly.
     """
     if augment_seed is None:
-        strokes = extract_strokes(verts, faces, config)
-        img = draw_strokes(frame_strokes(strokes, config), config)
+        strokes = frame_strokes(extract_strokes(verts, faces, config), config)
+        _check_in_window(strokes, config)
+        img = draw_strokes(strokes, config)
         return _blur(img, config.blur_px)
     from garment_ops.limits import check_seed
 
     rng = np.random.default_rng(check_seed(augment_seed, "augment seed", high=None))
     jcfg = jitter_config(config, rng)
     strokes = frame_strokes(extract_strokes(verts, faces, jcfg), config)
+    _check_in_window(strokes, config)
     strokes, width_scale, blur = augment_strokes(strokes, config, rng)
-    img = draw_strokes(frame_strokes(strokes, config, y_up=False), config, width_scale)
+    if config.framing == "fit":
+        strokes = fit_strokes(strokes, config, y_up=False)
+    img = draw_strokes(strokes, config, width_scale)
     return _blur(img, blur)
+
+
+def _check_in_window(strokes: list[Stroke], config: SketchConfig) -> None:
+    """Body framing: refuse a mesh that would leave (almost) nothing in the window."""
+    if config.framing != "body":
+        return
+    p = np.concatenate([st.points for st in strokes])
+    inside = np.all((p >= 0) & (p <= config.size), axis=1).mean()
+    if inside < 0.5:
+        cx, cz, side = config.window
+        raise GarmentError(
+            f"the mesh lies {'mostly ' if inside > 0 else ''}outside the body window (x {cx - side / 2:g}..{cx + side / 2:g} m, "
+            f"z {cz - side / 2:g}..{cz + side / 2:g} m): a drape in the body's frame, in metres, fits it; "
+            "render other meshes with the fit framing (--framing fit)")
 
 
 def _blur(img: np.ndarray, sigma: float) -> np.ndarray:

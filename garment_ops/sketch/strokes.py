@@ -1,25 +1,23 @@
-"""Strokes, the framing rule and anti-aliased line drawing.
+"""Strokes, the framing rules and anti-aliased line drawing.
 
-The framing rule (one rule for rendered and hand-drawn sketches)
+The framing rules (the same for rendered and hand-drawn sketches)
 -----------------------------------------------------------------
-Uniform scale, no rotation, no stretch: the bounding box of all stroke centre
-lines is scaled so that its **diagonal** spans ``fill * size`` pixels, and its
-centre is put at the image centre. The same function frames a rendered drape
-(strokes in metres) and a normalised user sketch (strokes in input pixels).
+**Body** (the default, ``SketchConfig.framing = "body"``): the image is a fixed
+square window of the body's frame, ``SketchConfig.window`` = (centre x, centre z,
+side) in metres, seen from the front: a fixed pixels-per-metre (size / side, 140
+px/m for 224 px over 1.6 m) and a fixed origin. A drape's strokes (metres) are
+placed by :func:`window_transform`; a hand-drawn sketch is read at the canvas's
+scale (its canvas *is* the window, and the designer draws over the mannequin that
+the canvas shows at the same scale). The drawing keeps absolute size and position:
+the same garment 20 % larger gives a drawing 20 % larger, a long skirt reaches
+lower on the image, and the body's size is in the picture. This is the paper's
+centred-and-cropped patch at a fixed scale.
 
-Why: a user's sketch has no physical scale, so any rule shared by both kinds of
-input can only keep what is scale-free, namely proportions. This rule keeps all
-of them: a long skirt is a tall, narrow picture, a short one is a wide, low one;
-the ratio of hem to waist width and the height of a fold on the garment are
-kept. The diagonal (rather than the height or the width) never lets a very tall
-or very wide garment leave the image, and unlike ``max(w, h)`` it changes
-smoothly as the garment's proportions change, which suits a learned encoder.
-What is lost: absolute size (a garment and the same garment scaled up on a
-larger body give the same picture) - that information is in the body and
-pattern parameters, and a designer's sketch cannot carry it anyway. The
-alternatives considered: a fixed pixels-per-metre scale keeps absolute size
-for rendered drapes but has no counterpart for a user's sketch; a
-bounding-box-height rule crops wide garments and makes all lengths look alike.
+**Fit** (``"fit"``, and :func:`fit_strokes`): uniform scale so that the bounding
+box diagonal of all stroke centre lines spans ``fill * size`` pixels, centred. It
+keeps proportions and loses absolute size and position. Stores made before the
+body framing hold such sketches (their sketch identity says so); a scale-free user
+drawing can be framed this way on request (the service's "fit" option).
 """
 
 from __future__ import annotations
@@ -33,7 +31,8 @@ from garment_ops.errors import GarmentError
 
 from .config import SketchConfig
 
-__all__ = ["Stroke", "frame_transform", "frame_strokes", "draw_strokes", "stroke_length"]
+__all__ = ["Stroke", "draw_strokes", "fit_strokes", "frame_strokes", "frame_transform", "stroke_length",
+           "window_transform"]
 
 
 @dataclass(frozen=True)
@@ -59,7 +58,7 @@ def stroke_length(points: np.ndarray) -> float:
 
 
 def frame_transform(lo: np.ndarray, hi: np.ndarray, config: SketchConfig, y_up: bool = True, size: float | None = None) -> tuple[float, np.ndarray]:
-    """The framing similarity for a bounding box ``[lo, hi]`` (each (2,)).
+    """The fit rule's similarity for a bounding box ``[lo, hi]`` (each (2,)).
 
     Returns ``(s, t)`` with pixel = ``s * (x, -y) + t`` for y-up input (or
     ``s * (x, y) + t`` when ``y_up`` is False). ``size`` overrides
@@ -79,8 +78,35 @@ def frame_transform(lo: np.ndarray, hi: np.ndarray, config: SketchConfig, y_up: 
     return s, t
 
 
-def frame_strokes(strokes: list[Stroke], config: SketchConfig, y_up: bool = True) -> list[Stroke]:
-    """Apply the framing rule to ``strokes`` (their joint bounding box)."""
+def window_transform(config: SketchConfig, size: float | None = None) -> tuple[float, np.ndarray]:
+    """The body framing's map from world (x, z) metres to image pixels.
+
+    Returns ``(s, t)`` with pixel (col, row) = ``s * (x, -z) + t``: ``s`` px per
+    metre = side / window side, the window's centre at the image centre. ``size``
+    overrides ``config.size`` (e.g. for a supersampled buffer).
+    """
+    side = float(config.size if size is None else size)
+    cx, cz, w = (float(v) for v in config.window)
+    s = side / w
+    return s, np.array([0.5 * side - s * cx, 0.5 * side + s * cz])
+
+
+def frame_strokes(strokes: list[Stroke], config: SketchConfig) -> list[Stroke]:
+    """World strokes (x, z metres, y up) to image pixels by ``config.framing``."""
+    if not strokes:
+        raise GarmentError("nothing to draw: no visible lines")
+    if config.framing == "fit":
+        return fit_strokes(strokes, config)
+    s, t = window_transform(config)
+    flip = np.array([s, -s])
+    return [Stroke(st.points * flip + t, st.kind, st.width) for st in strokes]
+
+
+def fit_strokes(strokes: list[Stroke], config: SketchConfig, y_up: bool = True) -> list[Stroke]:
+    """The fit rule: the strokes' joint bounding-box diagonal spans ``fill * size`` px, centred.
+
+    ``y_up``: points are (x, y-up) world coordinates; False: image pixels (row down).
+    """
     if not strokes:
         raise GarmentError("nothing to draw: no visible lines")
     allp = np.concatenate([st.points for st in strokes])

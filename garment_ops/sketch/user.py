@@ -2,8 +2,12 @@
 
 Any size, PNG or JPEG, coloured or transparent background, thick or thin
 strokes: the strokes are separated from the background, thinned to their centre
-lines, and redrawn with the same framing rule (:mod:`~garment_ops.sketch.strokes`),
-line width and contrast as a rendered sketch. An image that is empty, that
+lines, and redrawn with the framing (:mod:`~garment_ops.sketch.strokes`), line
+width and contrast of a rendered sketch. With the body framing the image is read
+at the canvas's scale: the whole image is the body window (a non-square image is
+centred on it with its longer side across the window), so where and how large a
+garment is drawn is kept; ``fit=True`` frames a scale-free drawing by the fit rule
+instead. An image that is empty, that
 looks like a photo rather than a line drawing, or a file that is not an image
 raises :class:`~garment_ops.sketch.io.SketchImageError`.
 """
@@ -17,9 +21,9 @@ import numpy as np
 from .config import SketchConfig
 from .contours import chain
 from .io import SketchImageError, open_image
-from .strokes import Stroke, draw_strokes, frame_strokes, stroke_length
+from .strokes import Stroke, draw_strokes, fit_strokes, stroke_length
 
-__all__ = ["ink_map", "normalize_user_sketch", "skeleton_strokes"]
+__all__ = ["canvas_strokes", "ink_map", "normalize_user_sketch", "skeleton_strokes"]
 
 MAX_SIDE = 1024
 """Larger inputs are reduced (keeping every stroke pixel) before thinning."""
@@ -262,7 +266,8 @@ def skeleton_strokes(ink: np.ndarray, min_speck_px: int = 3) -> list[Stroke]:
     return strokes
 
 
-def normalize_user_sketch(image, config: SketchConfig = SketchConfig(), max_side: int = MAX_INPUT_SIDE) -> np.ndarray:
+def normalize_user_sketch(image, config: SketchConfig = SketchConfig(), max_side: int = MAX_INPUT_SIDE,
+                          fit: bool = False) -> np.ndarray:
     """A hand-drawn sketch in the framing, line width and contrast of rendered ones.
 
     image: a path (PNG, JPEG or anything PIL reads), a PIL image, or an array
@@ -272,6 +277,10 @@ def normalize_user_sketch(image, config: SketchConfig = SketchConfig(), max_side
     (2048 by default; the service uses twice the sketch size, which costs a quarter of
     the time on a 512 px canvas) are box-reduced first. Returns (size, size) float32 in
     [0, 1], white = 1.
+
+    Framing: with ``config.framing == "body"`` and not ``fit``, the image is the body
+    window (its longer side spans ``config.window``'s side, centred), as the designer's
+    canvas over the mannequin is; otherwise the fit rule frames the drawing.
     Raises :class:`SketchImageError` for a non-image, an empty or photo-like image.
     """
     from scipy.ndimage import gaussian_filter
@@ -280,8 +289,22 @@ def normalize_user_sketch(image, config: SketchConfig = SketchConfig(), max_side
     # A light blur evens out JPEG ringing and ragged edges before thresholding.
     sigma = 0.6 * max(1.0, max(strength.shape) / 512)
     ink = _binarize(gaussian_filter(strength, sigma))
-    ink, _ = _reduce_keep_ink(ink)
+    ink, factor = _reduce_keep_ink(ink)
     strokes = skeleton_strokes(ink)
     if not strokes:
         raise SketchImageError("no strokes found: the image is empty")
-    return draw_strokes(frame_strokes(strokes, config, y_up=False), config)
+    if fit or config.framing == "fit":
+        return draw_strokes(fit_strokes(strokes, config, y_up=False), config)
+    return draw_strokes(canvas_strokes(strokes, strength.shape, factor, config), config)
+
+
+def canvas_strokes(strokes: list[Stroke], shape: tuple[int, int], factor: int, config: SketchConfig) -> list[Stroke]:
+    """Skeleton strokes of an (h, w) canvas, reduced by ``factor``, at the canvas's scale.
+
+    The canvas's longer side spans the output image (the body window), centred; a
+    point at skeleton pixel (c, r) is at canvas position ((c, r) + 0.5) * factor.
+    """
+    h, w = shape
+    k = float(config.size) / max(h, w)
+    off = 0.5 * (float(config.size) - k * np.array([w, h], dtype=np.float64))
+    return [Stroke((st.points + 0.5) * factor * k + off, st.kind, st.width) for st in strokes]

@@ -256,6 +256,8 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
 
     @app.post("/v1/sketch", tags=["design"], openapi_extra=sketch_body, responses=glb_doc)
     async def sketch(request: Request, type: GType = Query(..., description="garment type"),
+                     fit: bool = Query(False, description="frame a scale-free drawing into the body window (by "
+                                       "default the image is read at the canvas's scale: the body window)"),
                      format: str = Format):
         service.models.get(type)
         data = await image_bytes(request)
@@ -263,7 +265,7 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
             im = open_image_bytes(data, "the sketch", max_bytes=cfg.max_upload_bytes, max_pixels=cfg.max_upload_pixels)
         except SketchImageError as exc:
             return err(413 if "accepted" in str(exc) else 422, str(exc))
-        out, m = await run_in_threadpool(service.sketch, type, im)
+        out, m = await run_in_threadpool(service.sketch, type, im, fit)
         return mesh_response(out, m, format)
 
     @app.post("/v1/interpolate", tags=["design"])

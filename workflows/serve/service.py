@@ -69,19 +69,22 @@ class DesignService:
         verts = m.model.from_params(d.params, d.material, d.betas)
         return {**d.to_dict(), "model_version": m.version, "mesh": mesh_payload(verts, m.faces, m.uv)}, m
 
-    def sketch(self, t: str, image) -> tuple[dict, Loaded]:
-        """``image``: a PIL image (already size-checked)."""
+    def sketch(self, t: str, image, fit: bool = False) -> tuple[dict, Loaded]:
+        """``image``: a PIL image (already size-checked), read at the canvas's scale (the
+        body window) unless ``fit``, which frames a scale-free drawing into the window."""
         from garment_ops.learn.design import check_design, mesh_payload
-        from garment_ops.sketch import SketchConfig, normalize_user_sketch
+        from garment_ops.sketch import normalize_user_sketch
         from garment_ops.sketch.io import to_uint8
 
         m = self.models.get(t)
+        cfg = m.model.sketch_config()
         # strokes are found at twice the sketch's size at most: the output is redrawn at 1x
-        sk = normalize_user_sketch(image, SketchConfig(size=m.model.sketch_px), max_side=2 * m.model.sketch_px)
+        sk = normalize_user_sketch(image, cfg, max_side=2 * m.model.sketch_px, fit=fit)
+        framing = "fit" if (fit or cfg.framing == "fit") else "canvas"
         params, material, betas, verts = m.model.from_sketch(sk)
         d = check_design(t, _clip_to_ranges(t, params), _clip_to_ranges("material", material),
                          np.clip(betas, -_beta_bound(), _beta_bound()))
-        return {**d.to_dict(), "model_version": m.version, "units": _units(t),
+        return {**d.to_dict(), "model_version": m.version, "units": _units(t), "framing": framing,
                 "sketch_png_base64": _png_base64(to_uint8(sk)), "mesh": mesh_payload(verts, m.faces, m.uv)}, m
 
     def interpolate(self, t: str, a: dict, b: dict, steps: int) -> dict:
