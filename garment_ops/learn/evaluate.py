@@ -3,9 +3,12 @@
 From a **sketch** (S -> L -> P and M) and from **parameters** (P -> L -> P and M), the
 errors of :mod:`garment_ops.learn.metrics` for the mesh (PCA coefficients and vertices),
 the body (betas and vertices), the garment parameters and (apart) the material. Baselines
-on the same samples: nearest-neighbour retrieval (the training drape whose clean
-sketch is closest in HOG) and the direct S -> M network trained beside the model
-without the joint terms. Pure: torch + numpy.
+on the same samples, each fitted on the model's training part: ``mean`` (the training mean
+of P and M, whatever the input), nearest-neighbour retrieval (the training drape whose
+clean sketch is closest in HOG), ``ridge_hog`` (closed-form ridge from the same HOG to P
+and M, penalty by cross-validation), the direct S -> M network trained beside the model
+without the joint terms, and from parameters ``ridge_params`` (ridge from P to M).
+Pure: torch + numpy.
 """
 
 from __future__ import annotations
@@ -39,6 +42,26 @@ class Baselines:
     """(n, k) their scaled PCA coefficients."""
     direct: Any = None
     """The direct S -> M torch module (eval mode), or None."""
+    _ridge: dict | None = None
+
+    def ridge(self, name: str):
+        """The closed-form references, fitted on the bank (the training part) on first use:
+        ``"hog"``: HOG of the clean sketch -> [P, M]; ``"params"``: P -> M. Each penalty is
+        chosen by 5-fold cross-validation on the bank (:func:`~garment_ops.learn.ridge.fit_ridge_cv`)."""
+        from .ridge import fit_ridge_cv
+
+        if self._ridge is None:
+            self._ridge = {}
+        if name not in self._ridge:
+            p = self.bank_p.astype(np.float64)
+            if name == "hog":
+                x = self.bank_hog.astype(np.float64)
+                self._ridge[name] = (fit_ridge_cv(x, p), fit_ridge_cv(x, self.bank_m))
+            elif name == "params":
+                self._ridge[name] = fit_ridge_cv(p, self.bank_m)
+            else:
+                raise GarmentError(f"unknown ridge reference {name!r}")
+        return self._ridge[name]
 
 
 def save_baselines(directory: str | Path, result: FitResult) -> None:
@@ -159,7 +182,16 @@ def evaluate(model: GarmentModel, s: Samples, baselines: Baselines | None = None
     if baselines is not None:
         hog = x_clean if model.config.feature == "hog" else hog_features(clean)
         nn = hog_distance_matrix(hog, baselines.bank_hog).argmin(1)
-        out["baselines"] = {"nearest_neighbour": {"sketch": table_row(model, baselines.bank_p[nn], baselines.bank_m[nn], s)}}
+        n = len(s)
+        out["baselines"] = {
+            "mean": {"sketch": table_row(model, np.repeat(baselines.bank_p.mean(0, keepdims=True), n, 0),
+                                         np.repeat(baselines.bank_m.mean(0, keepdims=True), n, 0), s)},
+            "nearest_neighbour": {"sketch": table_row(model, baselines.bank_p[nn], baselines.bank_m[nn], s)},
+        }
+        r_p, r_m = baselines.ridge("hog")
+        out["baselines"]["ridge_hog"] = {"sketch": table_row(model, r_p.predict(hog), r_m.predict(hog), s)}
+        p_true = model.space.normalise(s.params, s.material, s.betas)
+        out["baselines"]["ridge_params"] = {"params": table_row(model, None, baselines.ridge("params").predict(p_true), s)}
         if baselines.direct is not None:
             import torch
 
@@ -184,7 +216,8 @@ def format_table(results: dict, split: str = "test") -> str:
         rows = [("from sketch", r["sketch"]), ("from augmented sketch", r.get("sketch_augmented")),
                 ("from parameters", r["params"])]
         for name, b in r.get("baselines", {}).items():
-            rows.append((f"{name.replace('_', ' ')} (sketch)", b["sketch"]))
+            for src, row in b.items():
+                rows.append((f"{name.replace('_', ' ')} ({'sketch' if src == 'sketch' else 'parameters'})", row))
         for name, row in rows:
             if row:
                 lines.append(f"  {name:26}" + "".join(f"{row[c]:>12.2f}" if c in row else f"{'-':>12}" for c in cols))

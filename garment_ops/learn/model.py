@@ -66,6 +66,12 @@ class ModelConfig:
     """Channels of the five stride-2 convolutions of the ``cnn`` sketch encoder."""
     dropout: float = 0.0
     """Dropout after each hidden block (0: none, as in the paper)."""
+    sketch_pca: int = 0
+    """HOG only: the encoder sees the HOG projected on its first ``sketch_pca`` principal
+    components over the training sketches, whitened (0: the raw 6,084-d HOG, the paper's
+    fixed features). A few hundred drapes cannot fit a 6,084-wide first layer (3.1 M weights)."""
+    s2l_dropout: float | None = None
+    """Dropout after each hidden block of f_S2L only (None: ``dropout``)."""
     style_dim: int = 100
     """Dimension of the Siamese style embedding."""
     norm: str = "none"
@@ -76,6 +82,10 @@ class ModelConfig:
     residual: bool = True
     """Blocks whose input and output widths agree add their input (a skip connection;
     without normalisation a 10-block plain stack trains slowly)."""
+    linear_path: bool = False
+    """Each mapping adds a plain linear map of its input to its blocks' output, so the best
+    linear map (what a ridge regression finds) is within reach and the blocks learn what it
+    misses. Measured: without it P -> L -> M stayed 1.3-3x worse than a linear ridge map."""
 
     def __post_init__(self) -> None:
         if self.feature not in FEATURES:
@@ -92,8 +102,21 @@ class ModelConfig:
             raise GarmentError(f"norm must be one of {', '.join(NORMS)}, got {self.norm!r}")
         if not isinstance(self.residual, bool):
             raise GarmentError(f"residual must be true or false, got {self.residual!r}")
+        if not isinstance(self.linear_path, bool):
+            raise GarmentError(f"linear_path must be true or false, got {self.linear_path!r}")
         if not (isinstance(self.dropout, (int, float)) and 0.0 <= float(self.dropout) < 1.0):
             raise GarmentError(f"dropout must be in [0, 1), got {self.dropout!r}")
+        if self.s2l_dropout is not None and not (isinstance(self.s2l_dropout, (int, float))
+                                                 and 0.0 <= float(self.s2l_dropout) < 1.0):
+            raise GarmentError(f"s2l_dropout must be in [0, 1) or null, got {self.s2l_dropout!r}")
+        if isinstance(self.sketch_pca, bool) or not isinstance(self.sketch_pca, int) or not 0 <= self.sketch_pca <= 4096:
+            raise GarmentError(f"sketch_pca must be an integer in [0, 4096], got {self.sketch_pca!r}")
+        if self.sketch_pca and self.feature != "hog":
+            raise GarmentError("sketch_pca applies to the hog feature only (set it to 0 for cnn)")
+
+    @property
+    def s2l_drop(self) -> float:
+        return float(self.dropout if self.s2l_dropout is None else self.s2l_dropout)
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -181,11 +204,13 @@ def _torch():
     return torch
 
 
-def mlp(widths: Sequence[int], dropout: float = 0.0, norm: str = "batch", residual: bool = False):
+def mlp(widths: Sequence[int], dropout: float = 0.0, norm: str = "batch", residual: bool = False,
+        linear_path: bool = False):
     """Linear blocks (Linear -> ReLU -> norm) from widths[0] to widths[-1]; the last layer
     is a plain Linear. ``len(widths) - 1`` blocks in all. ``norm``: "batch" (the paper's
     BatchNorm), "layer" or "none"; ``residual``: a block whose input and output widths
-    agree adds its input to its output."""
+    agree adds its input to its output; ``linear_path``: a plain Linear from the first
+    width to the last is added to the blocks' output."""
     torch = _torch()
     nn = torch.nn
 
@@ -209,7 +234,20 @@ def mlp(widths: Sequence[int], dropout: float = 0.0, norm: str = "batch", residu
             y = self.post(self.linear(x))
             return x + y if self.skip else y
 
-    return nn.Sequential(*[Block(widths[i], widths[i + 1], i == len(widths) - 2) for i in range(len(widths) - 1)])
+    blocks = nn.Sequential(*[Block(widths[i], widths[i + 1], i == len(widths) - 2) for i in range(len(widths) - 1)])
+    if not linear_path:
+        return blocks
+
+    class WithLinear(nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.blocks = blocks
+            self.linear = nn.Linear(widths[0], widths[-1])
+
+        def forward(self, x):
+            return self.blocks(x) + self.linear(x)
+
+    return WithLinear()
 
 
 def sketch_cnn(channels: Sequence[int]):
@@ -252,10 +290,50 @@ def style_widths(k: int, cfg: ModelConfig) -> list[int]:
 
 
 def feature_dim(cfg: ModelConfig, sketch_px: int = 224) -> int:
+    """Width of what f_S2L takes: the HOG (or its PCA) or the CNN's features."""
+    if cfg.feature == "hog" and cfg.sketch_pca:
+        return cfg.sketch_pca
     if cfg.feature == "hog":
         cells = sketch_px // 16
         return (cells - 1) ** 2 * 4 * 9
     return cfg.cnn_channels[-1] * 16
+
+
+class _SketchEncoder:
+    """Mixin: the sketch features f_S2L sees (CNN, raw HOG, or the HOG's whitened PCA held
+    in the buffers ``hog_mean`` (6084,) and ``hog_proj`` (6084, d), fitted by training)."""
+
+    def _init_features(self, cfg: ModelConfig, sketch_px: int) -> None:
+        torch = _torch()
+        self.cnn = sketch_cnn(cfg.cnn_channels) if cfg.feature == "cnn" else None
+        if cfg.feature == "hog" and cfg.sketch_pca:
+            raw = ((sketch_px // 16) - 1) ** 2 * 36
+            self.register_buffer("hog_mean", torch.zeros(raw))
+            self.register_buffer("hog_proj", torch.zeros(raw, cfg.sketch_pca))
+        else:
+            self.hog_mean = self.hog_proj = None
+
+    def features(self, x):
+        if self.cnn is not None:
+            return self.cnn(x)
+        if self.hog_proj is not None:
+            return (x - self.hog_mean) @ self.hog_proj
+        return x
+
+
+def fit_sketch_pca(hog: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 6084) training HOG -> (mean (6084,), whitening projection (6084, d)) float32: the
+    first ``d`` principal directions scaled so each projected feature has unit variance
+    (directions beyond the data's rank project to 0)."""
+    h = np.asarray(hog, np.float64)
+    mean = h.mean(0)
+    _, sv, vt = np.linalg.svd(h - mean, full_matrices=False)
+    d_eff = min(int(d), len(sv))
+    std = sv[:d_eff] / math.sqrt(max(len(h) - 1, 1))
+    proj = np.zeros((h.shape[1], int(d)))
+    keep = std > 1e-8 * max(float(std[0]) if d_eff else 1.0, 1e-30)
+    proj[:, :d_eff][:, keep] = (vt[:d_eff][keep] / std[keep, None]).T
+    return mean.astype(np.float32), proj.astype(np.float32)
 
 
 def _build_module(cfg: ModelConfig, p: int, k: int, sketch_px: int):
@@ -263,18 +341,18 @@ def _build_module(cfg: ModelConfig, p: int, k: int, sketch_px: int):
     torch = _torch()
     nn = torch.nn
 
-    class ShapeSpaceNet(nn.Module):
+    class ShapeSpaceNet(nn.Module, _SketchEncoder):
         def __init__(self):
             super().__init__()
-            self.cnn = sketch_cnn(cfg.cnn_channels) if cfg.feature == "cnn" else None
-            self.s2l = mlp(s2l_widths(feature_dim(cfg, sketch_px), cfg), cfg.dropout, cfg.norm, cfg.residual)
-            self.p2l = mlp(p2l_widths(p, cfg), cfg.dropout, cfg.norm, cfg.residual)
-            self.l2m = mlp(l2m_widths(k, cfg), cfg.dropout, cfg.norm, cfg.residual)
-            self.l2p = mlp(l2p_widths(p, cfg), cfg.dropout, cfg.norm, cfg.residual)
+            self._init_features(cfg, sketch_px)
+            self.s2l = mlp(s2l_widths(feature_dim(cfg, sketch_px), cfg), cfg.s2l_drop, cfg.norm, cfg.residual, cfg.linear_path)
+            self.p2l = mlp(p2l_widths(p, cfg), cfg.dropout, cfg.norm, cfg.residual, cfg.linear_path)
+            self.l2m = mlp(l2m_widths(k, cfg), cfg.dropout, cfg.norm, cfg.residual, cfg.linear_path)
+            self.l2p = mlp(l2p_widths(p, cfg), cfg.dropout, cfg.norm, cfg.residual, cfg.linear_path)
             self.style = mlp(style_widths(k, cfg), 0.0, cfg.norm, cfg.residual)
 
         def sketch_latent(self, x):
-            return self.s2l(self.cnn(x) if self.cnn is not None else x)
+            return self.s2l(self.features(x))
 
         def forward(self, x, p_unit):
             """Returns (P from S, M from S, M from P, P from P), the four terms of the joint loss."""
@@ -292,15 +370,15 @@ def direct_s2m(cfg: ModelConfig, k: int, sketch_px: int = 224):
     torch = _torch()
     nn = torch.nn
 
-    class DirectS2M(nn.Module):
+    class DirectS2M(nn.Module, _SketchEncoder):
         def __init__(self):
             super().__init__()
-            self.cnn = sketch_cnn(cfg.cnn_channels) if cfg.feature == "cnn" else None
-            self.s2l = mlp(s2l_widths(feature_dim(cfg, sketch_px), cfg), cfg.dropout, cfg.norm, cfg.residual)
-            self.l2m = mlp(l2m_widths(k, cfg), cfg.dropout, cfg.norm, cfg.residual)
+            self._init_features(cfg, sketch_px)
+            self.s2l = mlp(s2l_widths(feature_dim(cfg, sketch_px), cfg), cfg.s2l_drop, cfg.norm, cfg.residual, cfg.linear_path)
+            self.l2m = mlp(l2m_widths(k, cfg), cfg.dropout, cfg.norm, cfg.residual, cfg.linear_path)
 
         def forward(self, x):
-            return self.l2m(self.s2l(self.cnn(x) if self.cnn is not None else x))
+            return self.l2m(self.s2l(self.features(x)))
 
     return DirectS2M()
 

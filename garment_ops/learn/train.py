@@ -30,7 +30,7 @@ from garment_ops.errors import GarmentError
 
 from .config import TrainConfig
 from .data import Samples, TypeIndex, read_samples
-from .model import GarmentModel, MeshPCA, ParamSpace, Template, direct_s2m, fit_pca, hog_features, sketch_inputs
+from .model import GarmentModel, MeshPCA, ParamSpace, Template, direct_s2m, fit_pca, fit_sketch_pca, hog_features, sketch_inputs
 
 TERMS = ("p_from_s", "m_from_s", "m_from_p", "p_from_p")
 
@@ -183,9 +183,18 @@ def fit(model: GarmentModel, train: Samples, val: Samples, cfg: TrainConfig, ctx
     steps = max(1, math.ceil(n_global / cfg.batch_size))
     w = torch.tensor(cfg.loss_weights, dtype=torch.float32)
 
+    if model.net.hog_proj is not None and not resume:
+        # the encoder's whitened HOG PCA, fitted on the whole train part (every shard's clean sketches)
+        h_all = np.concatenate(ctx.all_gather(tr.hog_clean))
+        mean, proj = fit_sketch_pca(h_all, model.config.sketch_pca)
+        model.net.hog_mean.copy_(torch.as_tensor(mean))
+        model.net.hog_proj.copy_(torch.as_tensor(proj))
     dev = torch.device(ctx.device)
     net = model.net.to(dev)
     baseline = direct_s2m(model.config, model.pca.k, model.sketch_px).to(dev) if cfg.baseline else None
+    if baseline is not None and model.net.hog_proj is not None:
+        baseline.hog_mean.copy_(net.hog_mean)
+        baseline.hog_proj.copy_(net.hog_proj)
     joint = _Joint(net, baseline)
     trainable = ctx.wrap(joint)
     params = [p for n_, p in joint.named_parameters()]
@@ -301,9 +310,16 @@ class _Joint:  # replaced by a torch Module subclass on first use (keeps torch o
                 super().__init__()
                 self.cnn, self.s2l, self.p2l, self.l2m, self.l2p = net.cnn, net.s2l, net.p2l, net.l2m, net.l2p
                 self.baseline = baseline
+                # the same (fixed) tensors as the net's, or None
+                self.register_buffer("hog_mean", net.hog_mean)
+                self.register_buffer("hog_proj", net.hog_proj)
 
             def forward(self, x, p):
-                ls = self.s2l(self.cnn(x) if self.cnn is not None else x)
+                if self.cnn is not None:
+                    f = self.cnn(x)
+                else:
+                    f = x if self.hog_proj is None else (x - self.hog_mean) @ self.hog_proj
+                ls = self.s2l(f)
                 lp = self.p2l(p)
                 # one batch through the shared decoders: their BatchNorm statistics are then
                 # those of latent codes from both encoders, in training as at inference
