@@ -30,14 +30,14 @@ def test_ridge_recovers_a_linear_map_in_primal_and_dual():
 
 
 def test_cross_validation_picks_little_penalty_for_signal_and_much_for_noise():
-    x, y, _ = _linear(120, 10, 2, 0.01)
+    xa, ya, _ = _linear(180, 10, 2, 0.01)
+    x, y, xt, yt = xa[:120], ya[:120], xa[120:], ya[120:]
     signal = fit_ridge_cv(x, y)
     noise = fit_ridge_cv(x, np.random.default_rng(5).normal(size=(120, 2)))
     assert signal.alpha < noise.alpha / 100
     # on pure noise the prediction is close to the mean (what the mean predictor gives)
     assert np.abs(noise.predict(x) - noise.y_mean).max() < 0.5
     # and it beats the mean predictor on held-out signal
-    xt, yt, _ = _linear(60, 10, 2, 0.01, seed=0)
     assert np.mean((signal.predict(xt) - yt) ** 2) < 0.01 * np.mean((yt - yt.mean(0)) ** 2)
 
 
