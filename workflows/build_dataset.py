@@ -91,8 +91,10 @@ class Progress:
     """Samples done and failed, rate and ETA: a tqdm bar in a terminal,
     a log line every ``interval`` seconds otherwise (job logs)."""
 
-    def __init__(self, total: int, already: int, interval: float, tty: bool | None = None):
+    def __init__(self, total: int, already: int, interval: float, tty: bool | None = None, name: str = "build",
+                 labels: tuple = ("ok", "failed")):
         self.total, self.already, self.interval = total, already, interval
+        self.name, self.labels = name, labels
         self.ok = self.failed = 0
         self.reasons: collections.Counter = collections.Counter()
         self.t0 = time.monotonic()
@@ -102,7 +104,7 @@ class Progress:
         if tty:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, unit="sample", desc="build", dynamic_ncols=True)
+            self.bar = tqdm(total=total, unit="sample", desc=name, dynamic_ncols=True)
 
     @property
     def done(self) -> int:
@@ -119,7 +121,7 @@ class Progress:
     def line(self) -> str:
         eta = self.eta_s()
         eta_txt = "?" if not math.isfinite(eta) else _hms(eta)
-        return (f"build: {self.done}/{self.total} this run (ok {self.ok}, failed {self.failed}), "
+        return (f"{self.name}: {self.done}/{self.total} this run ({self.labels[0]} {self.ok}, {self.labels[1]} {self.failed}), "
                 f"{self.already} done before; {self.rate_per_min():.1f} samples/min, ETA {eta_txt}")
 
     def update(self, status: str, reason: str | None) -> None:
@@ -130,7 +132,7 @@ class Progress:
             self.reasons[reason or "?"] += 1
         if self.bar is not None:
             self.bar.update(1)
-            self.bar.set_postfix(ok=self.ok, failed=self.failed, refresh=False)
+            self.bar.set_postfix({self.labels[0]: self.ok, self.labels[1]: self.failed}, refresh=False)
 
     def tick(self, force: bool = False) -> None:
         now = time.monotonic()
@@ -343,6 +345,12 @@ def _run_build(config: BuildConfig, url: str, lease, *, address: str | None, tty
     import ray
 
     version = code_version()
+    try:
+        existing = S.open_root(url, "r", config.storage_options)
+    except GarmentError:  # no store yet (prepare creates it) or one prepare refuses itself
+        existing = None
+    if existing is not None and dict(existing.attrs):
+        S.refuse_if_resketching(existing, url)  # a half-resketched type mixes framings: finish it first
     before = S.prepare(config, url, version, config.storage_options)
     root = S.open_root(url, "r+", config.storage_options)
     todo, already = [], 0

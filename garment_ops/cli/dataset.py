@@ -1,4 +1,5 @@
-"""``garment dataset build|info|show``: build a dataset on Ray, summarise a store, export one sample."""
+"""``garment dataset build|resketch|info|show|verify``: build a dataset on Ray, re-render its
+sketches, summarise a store, export one sample, check every chunk."""
 
 from __future__ import annotations
 
@@ -25,6 +26,20 @@ def register(subparsers) -> None:
 
     add_build_args(b)
     b.set_defaults(handler=run_build)
+
+    r = sub.add_parser(
+        "resketch", help="re-render every ok sample's sketches from its stored drape with today's sketch code",
+        description="Re-render the sketches of every ok sample from its stored drape (no simulation) on Ray, in "
+        "place or on a copy (--out), and record the sketch settings and code version in the store. Drapes, "
+        "status and every other array are left as they are. Resumable: running it again finishes the rest; "
+        "until every ok sample of a type is redrawn, the type is marked as being resketched and learning "
+        "refuses it. Exit status 0: done; 1: samples could not be drawn (kept as they were); 2: bad store; "
+        "130: interrupted.",
+    )
+    from workflows.resketch import add_resketch_args  # light: Ray is imported when a resketch runs
+
+    add_resketch_args(r)
+    r.set_defaults(handler=run_resketch)
 
     i = sub.add_parser("info", help="counts per type, status and split, failure reasons, sizes")
     i.add_argument("store", metavar="STORE", help="a store path or fsspec URL")
@@ -56,6 +71,12 @@ def run_build(args: argparse.Namespace) -> int:
     from workflows.build_dataset import build_from_args
 
     return build_from_args(args)
+
+
+def run_resketch(args: argparse.Namespace) -> int:
+    from workflows.resketch import resketch_from_args
+
+    return resketch_from_args(args)
 
 
 def run_info(args: argparse.Namespace) -> int:

@@ -252,6 +252,15 @@ def sketch_config_of_group(grp):
     return sketch_config_of(identity_of_store(dict(grp.attrs)))
 
 
+def refuse_if_resketching(root, url: str) -> None:
+    """GarmentError when a type of the store is half re-rendered by ``garment dataset
+    resketch`` (its sketches mix two framings: nothing may draw more into it or learn from it)."""
+    from garment_ops.sketch.identity import check_complete, identity_of_store
+
+    for t in sorted(root.group_keys()):
+        check_complete(identity_of_store(dict(root[t].attrs)), url, f"its {t} sketches")
+
+
 def _create_arrays(grp, n: int, attrs: dict, config) -> None:
     for name, (shape, chunks, dtype, fill) in array_specs(n, attrs, config).items():
         grp.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=fill)

@@ -13,7 +13,7 @@ import numpy as np
 
 from garment_ops.dataset import store as S
 from garment_ops.errors import GarmentError
-from garment_ops.sketch.identity import identity_of_store
+from garment_ops.sketch.identity import check_complete, identity_of_store
 
 SPLITS = ("train", "val", "test", "all")
 
@@ -63,7 +63,9 @@ def type_group(url: str, garment_type: str, storage_options: dict | None = None)
     if garment_type not in types:
         have = ", ".join(sorted(types)) or "no garment types"
         raise GarmentError(f"the store at {url} has no {garment_type!r} samples; it has {have}")
-    return attrs, root[garment_type]
+    grp = root[garment_type]
+    check_complete(identity_of_store(dict(grp.attrs)), url, f"its {garment_type} sketches")
+    return attrs, grp
 
 
 def index_store(url: str, garment_type: str, *, val_fraction: float = 0.1, seed: int = 0,
