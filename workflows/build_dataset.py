@@ -537,6 +537,8 @@ def format_summary(s: dict) -> str:
     tot = s["totals"]
     lines.append(f"{'total':8} {tot['samples']:>8} {tot['ok']:>7} {tot['failed']:>7} {tot['pending']:>8}")
     sizes = "; ".join(f"{t} {p['n_vertices']} vertices, {p['sketches_per_drape']} sketches of {p['sketch_size']} px"
+                      + (f" ({p['sketch_framing']} framing)" if p.get("sketch_framing") not in (None, "in progress")
+                         else " (being resketched)" if p.get("sketch_framing") else "")
                       for t, p in s["types"].items())
     b = s.get("bytes")
     lines.append(f"sizes: {sizes}; store {b / 1e6:.1f} MB" if b is not None else f"sizes: {sizes}")
@@ -545,7 +547,7 @@ def format_summary(s: dict) -> str:
             f"{t}: {p['unreadable']}" for t, p in s["types"].items() if p.get("unreadable")))
     lines += [f"warning: {w}" for w in s.get("problems", [])]
     if s.get("lease"):
-        lines.append(f"build in progress: {s['lease']}")
+        lines.append(f"in use by: {s['lease']}")
     return "\n".join(lines)
 
 

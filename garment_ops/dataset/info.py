@@ -6,6 +6,7 @@ Pure: zarr and numpy only (fsspec for a remote store's size).
 from __future__ import annotations
 
 from garment_ops.limits import one_line
+from garment_ops.sketch.identity import framing_name, identity_of_store
 
 from .store import FAILED, OK, PENDING, check_root, code_name, is_remote, normalise_url, open_root, read_status_robust
 
@@ -32,6 +33,7 @@ def summary(url: str, storage_options: dict | None = None, with_size: bool = Tru
             codes = list(grp.attrs["reason_codes"])
             n_vertices, n_faces = int(grp.attrs["n_vertices"]), int(grp.attrs["n_faces"])
             sk_shape = tuple(grp["sketches"].shape)
+            sk_ident = identity_of_store(dict(grp.attrs))
         except Exception as exc:  # noqa: BLE001 - damaged group or array metadata
             out["problems"].append(f"the {t} group is damaged ({type(exc).__name__}: {one_line(str(exc), 100)})")
             continue
@@ -55,14 +57,19 @@ def summary(url: str, storage_options: dict | None = None, with_size: bool = Tru
             "n_faces": n_faces,
             "sketches_per_drape": int(sk_shape[1]),
             "sketch_size": int(sk_shape[2]),
+            "sketch_framing": framing_name(sk_ident),
+            "sketch_version": sk_ident.get("version"),
         }
+        if per["sketch_framing"] == "in progress":
+            out["problems"].append(f"the {t} sketches are being resketched (they mix two framings): run "
+                                   f"garment dataset resketch {url} to finish")
         if bad.any():
             out["problems"].append(f"{int(bad.sum())} {t} sample(s) unreadable (their status, reason or split chunk "
                                    "is damaged)")
         for k in totals:
             totals[k] += per[k]
         out["types"][t] = per
-    if out["problems"]:
+    if any("being resketched" not in p for p in out["problems"]):
         out["problems"].append(f"garment dataset verify {url} checks every chunk; --repair marks damaged samples "
                                "for rebuilding")
     out["totals"] = totals

@@ -159,8 +159,8 @@ def check_writable(url: str) -> None:
             continue
         if not (mode & (stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH)) or not os.access(d, os.W_OK):
             what = "the store" if d == path else ("the folder it lies in" if d == dirs[1] else "its folder")
-            raise GarmentError(f"the store at {url} is read-only ({what} {d} is not writable): "
-                               "copy it with --out URL to resketch the copy")
+            raise GarmentError(f"the store at {url} is read-only ({what} {d} has no write permission): resketch "
+                               f"a copy with --out URL, or make it writable (chmod -R u+w) if it is yours")
 
 
 COPY_MARK = ".garment-copy-in-progress"
