@@ -191,7 +191,7 @@ def test_a_second_driver_may_not_repair_under_a_running_build(tmp_path):
         code, out, err, _, _ = run_cli(["dataset", "verify", str(store), "--repair"], str(tmp_path))
         assert code == 2 and len(err.strip().splitlines()) == 1 and f"pid {os.getpid()}" in err, err
         code, out, err, _, _ = run_cli(["dataset", "info", str(store)], str(tmp_path))
-        assert code == 0 and "build in progress: garment dataset build 'x'" in out, out
+        assert code == 0 and "in use by: garment dataset build 'x'" in out, out
     finally:
         lease.release()
 

@@ -9,12 +9,13 @@ A change to how sketches are drawn re-renders them, it does not re-simulate. Per
 3. one task per ok sample (:func:`resketch_sample`) reads the sample's drape, draws its
    sketches exactly as a build draws them (the same augment seeds, the group's
    ``template_faces``, the new config), writes its own ``sketches`` chunk, then its own
-   markers: ``resketch_count`` (how many times resketch redrew it) and, last,
-   ``resketch_pass`` (the pass that did) -- one chunk per sample, like every array tasks write;
+   marker ``resketch[i] = (pass, count)``: the pass that redrew it and how many times
+   resketch has redrawn it -- one chunk per sample (one write: both or neither), like
+   every array tasks write;
 4. when every ok sample of the type carries the pass, the driver records the new identity.
 
-An interrupted pass resumes where it stopped: samples whose ``resketch_pass`` is the
-type's pass are finished. A sample that cannot be drawn keeps its old sketch, its drape
+An interrupted pass resumes where it stopped: samples whose marker carries the type's
+pass are finished. A sample that cannot be drawn keeps its old sketch, its drape
 and its status (a resketch never flips an ok sample to failed); it is reported as
 ``sketch_error`` and its type stays "being resketched" until a later run draws it.
 Nothing else is written: drapes, status and every other array stay bit-identical.
@@ -34,8 +35,8 @@ from garment_ops.errors import GarmentError
 
 from . import store as S
 
-MARKERS = ("resketch_pass", "resketch_count")
-"""Per-sample arrays of this module: (N,) int32, one chunk per sample, 0 = never."""
+MARKER = "resketch"
+"""The per-sample marker: (N, 2) int32 (pass, count), one chunk per sample, (0, 0) = never."""
 
 
 # ---------------------------------------------------------------- identities (driver)
@@ -57,24 +58,21 @@ def current_identity(grp) -> dict:
 def ensure_markers(grp) -> None:
     """Create the marker arrays, or grow them with the group (driver only, before any task)."""
     n = int(grp["status"].shape[0])
-    for name in MARKERS:
-        if name not in grp:
-            grp.create_array(name, shape=(n,), chunks=(1,), dtype="int32", fill_value=0)
-        elif int(grp[name].shape[0]) < n:
-            grp[name].resize((n,))
+    if MARKER not in grp:
+        grp.create_array(MARKER, shape=(n, 2), chunks=(1, 2), dtype="int32", fill_value=0)
+    elif int(grp[MARKER].shape[0]) < n:
+        grp[MARKER].resize((n, 2))
 
 
 def read_markers(grp) -> tuple[np.ndarray, np.ndarray]:
-    """(resketch_pass, resketch_count) of every sample (zeros where the arrays are missing or short)."""
+    """(pass, count) of every sample: the resketch pass that last redrew it and how many times
+    resketch has redrawn it (zeros where the marker is missing or short)."""
     n = int(grp["status"].shape[0])
-    out = []
-    for name in MARKERS:
-        a = np.zeros(n, np.int32)
-        if name in grp:
-            v = np.asarray(grp[name][:])
-            a[: len(v)] = v[:n]
-        out.append(a)
-    return out[0], out[1]
+    a = np.zeros((n, 2), np.int32)
+    if MARKER in grp:
+        v = np.asarray(grp[MARKER][:])
+        a[: len(v)] = v[:n]
+    return a[:, 0].copy(), a[:, 1].copy()
 
 
 def set_identity(grp, identity: dict) -> None:
@@ -110,7 +108,8 @@ def resketch_sample(grp, garment_type: str, index: int, pass_no: int, config, fa
     t0 = time.perf_counter()
     i = int(index)
     out = {"garment_type": garment_type, "index": i, "seconds": {}}
-    if int(grp["resketch_pass"][i]) == int(pass_no):  # a retried task whose first try got this far
+    mark = np.asarray(grp[MARKER][i])
+    if int(mark[0]) == int(pass_no):  # a retried task whose first try got this far
         return {**out, "status": "skipped"}
     if int(grp["status"][i]) != S.OK:
         return {**out, "status": "skipped"}
@@ -130,9 +129,7 @@ def resketch_sample(grp, garment_type: str, index: int, pass_no: int, config, fa
         return {**out, "status": "sketch_error", "reason": f"{type(exc).__name__}: {exc}"}
     t1 = time.perf_counter()
     grp["sketches"][i] = sketches
-    cnt = grp["resketch_count"]
-    cnt[i] = int(cnt[i]) + 1
-    grp["resketch_pass"][i] = int(pass_no)  # last: the sample is finished
+    grp[MARKER][i] = np.array([int(pass_no), int(mark[1]) + 1], np.int32)  # last: the sample is finished
     out["seconds"]["write"] = time.perf_counter() - t1
     out["seconds"]["task"] = time.perf_counter() - t0
     return {**out, "status": "resketched"}
