@@ -234,7 +234,7 @@ def test_out_copies_then_resketches_the_copy_and_the_source_is_untouched(ray_clu
     assert r.returncode == 0, r.stderr[-3000:]
     summary = json.loads(r.stdout)
     assert summary["status"] == "finished" and summary["copy"] == "copied" and summary["source"] == src
-    assert summary["types"]["skirt"]["resketched"] == 9 and summary["types"]["kimono"]["resketched"] == 4
+    assert summary["types"]["skirt"]["resketched"] == 9 and summary["types"]["kimono"]["resketched"] == 3
     assert summary["seconds"]["wall"] > 0 and summary["seconds"]["cpu"] > 0
     assert summary["identity"]["framing"]["rule"] == "body" and summary["workers"] <= 2
     assert "resketch:" in r.stderr  # the progress line
@@ -298,7 +298,7 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_finishes_without_redrawing(ray_clust
     # half done: readers refuse it, info says so, a build may not grow it
     half = [t for t in ("skirt", "kimono") if is_resketching(identity_of_store(dict(root[t].attrs)))]
     assert half
-    with pytest.raises(GarmentError, match="being resketched: run garment dataset resketch"):
+    with pytest.raises(GarmentError, match=r"being resketched \(.*\): run garment dataset resketch"):
         index_store(url, half[0])
     with pytest.raises(GarmentError, match="being resketched"):
         S.refuse_if_resketching(root, url)

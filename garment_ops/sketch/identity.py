@@ -31,6 +31,7 @@ refuses it in one line that says how to finish.
 
 from __future__ import annotations
 
+import json
 from typing import Any, Mapping
 
 from garment_ops.errors import GarmentError
@@ -121,7 +122,12 @@ def framing_name(identity: Mapping[str, Any]) -> str:
 def same_identity(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
     """Two identities drawn by the same sketch code version with the same settings."""
     return (not is_resketching(a) and not is_resketching(b) and a.get("version") == b.get("version")
-            and _same(a.get("framing", {}), b.get("framing", {})) and a.get("config") == b.get("config"))
+            and _same(a.get("framing", {}), b.get("framing", {})) and _plain(a.get("config")) == _plain(b.get("config")))
+
+
+def _plain(value: Any) -> Any:
+    """``value`` as a store's attributes hold it (JSON: tuples become lists)."""
+    return json.loads(json.dumps(value))
 
 
 def sketch_config_of(identity: Mapping[str, Any], size: int | None = None) -> SketchConfig:
