@@ -52,13 +52,51 @@ def reference_measurements() -> Measurements:
     return measure(make_body(None))
 
 
+PINNED_REFERENCE_TOL_CM = 1e-6
+"""How far a type's default pattern on the mean body may lie from its pinned outline."""
+
+
+@lru_cache(maxsize=1)
+def _pinned_outlines() -> dict[str, np.ndarray]:
+    from importlib import resources
+
+    with resources.files("garment_ops.patterns").joinpath("data/template_reference.npz").open("rb") as fh:
+        with np.load(fh) as z:
+            return {k: z[k] for k in z.files}
+
+
+def pinned_reference(pattern: Pattern) -> Pattern:
+    """``pattern`` (a type's default pattern on the mean body) with its edges replaced by the
+    pinned reference outlines (``data/template_reference.npz``, see
+    ``scripts/pin_template_reference.py``): quality Delaunay refinement gives another
+    triangulation for outlines that differ by rounding alone, and every store's drapes
+    are in the topology of the pinned ones. Raises GarmentError when the default pattern
+    has moved away from its pin (an edit that changes the template: re-pin, and the
+    stores built before need rebuilding)."""
+    pins = _pinned_outlines()
+    panels = []
+    for p in pattern.panels:
+        edges = []
+        for e in p.edges:
+            pin = pins.get(f"{pattern.garment_type}/{p.name}/{e.name}")
+            if pin is None or pin.shape != e.points.shape or np.abs(pin - e.points).max() > PINNED_REFERENCE_TOL_CM:
+                raise GarmentError(
+                    f"{pattern.garment_type}: the default pattern's {p.name}/{e.name} is not its pinned reference "
+                    "outline: the template topology would change (scripts/pin_template_reference.py re-pins it)"
+                )
+            edges.append(dataclasses.replace(e, points=pin.copy()))
+        panels.append(dataclasses.replace(p, edges=tuple(edges)))
+    return dataclasses.replace(pattern, panels=tuple(panels))
+
+
 @lru_cache(maxsize=None)
 def template(garment_type: str, resolution: str = "default") -> Template:
-    """The fixed topology of a garment type (built once per process)."""
+    """The fixed topology of a garment type (built once per process), from its pinned
+    default pattern on the mean body (:func:`pinned_reference`)."""
     g = garment(garment_type)
     if resolution not in RESOLUTIONS:
         raise GarmentError(f"unknown resolution {resolution!r}; choose one of {', '.join(RESOLUTIONS)}")
-    ref = g.build(g.params_cls(), reference_measurements())
+    ref = pinned_reference(g.build(g.params_cls(), reference_measurements()))
     ref.check()
     return build_template(ref, resolution)
 
