@@ -8,6 +8,7 @@ the frame convention, :mod:`.template` for the topology.
 
 from .core import Edge, Interface, Panel, Pattern, Stitch
 from .material import Material
+from .migrate import PARAMS_VERSION, migrate_params
 from .params import ParamSpec, describe, from_dict, normalise, denormalise, specs, to_vector, validate
 from .sample import (
     GARMENTS,
@@ -30,5 +31,6 @@ __all__ = [
     "Edge", "Interface", "Panel", "Pattern", "Stitch", "Material", "ParamSpec", "describe", "from_dict",
     "normalise", "denormalise", "specs", "to_vector", "validate", "GARMENTS", "GarmentType", "PanelInfo",
     "PatternSample", "StitchChains", "coerce_material", "coerce_params", "garment", "make_sample",
-    "random_sample", "reference_measurements", "sample_params", "template", "MIN_EASE",
+    "random_sample", "reference_measurements", "sample_params", "template", "MIN_EASE", "PARAMS_VERSION",
+    "migrate_params",
 ]

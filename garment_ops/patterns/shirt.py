@@ -5,6 +5,15 @@ a back sleeve half, laid along the A-pose arm with the top seam starting at the
 shoulder point. Seams: side, shoulder, armhole (bodice to sleeve half), sleeve
 top and underarm. The sleeve cap is solved so that its length equals the
 armhole's exactly.
+
+Parameter definition 2 (``PARAMS_VERSION``): ``neck_width`` is the neckline's
+width *beyond* the narrowest neckline the neck allows (definition 1 gave the
+whole width over the shoulder width and clamped it to that floor, so the lower
+third of its range changed nothing), and ``armhole_depth`` is where the armhole's
+bottom lies between its two body limits, 1.5 cm below the armpit and halfway
+from the chest line to the waist (definition 1 gave the depth below the shoulder
+point, x height, and clamped it to those limits: a third of its range was
+clamped). :func:`garment_ops.patterns.migrate.migrate_params` maps old values.
 """
 
 from __future__ import annotations
@@ -21,6 +30,33 @@ from .sizing import MIN_EASE, arm_angle_deg, arm_frame, arm_girth, needed_girth,
 
 SLEEVE_EASE_MIN = 0.08
 """Least ease of a sleeve over the arm girth anywhere along the sleeve."""
+NECK_BASE_EASE = 1.15
+"""The narrowest neckline: this times the neck base's diameter."""
+NECK_WIDTH_HIGH = 0.18
+"""The widest neckline beyond the narrowest, x shoulder width: definition 1's widest
+(0.55 x shoulder) on a body whose narrowest is 0.37 x shoulder (sampled bodies: 0.37-0.44)."""
+NECK_WIDTH_DEFAULT = 0.435 - 0.40777851153836114
+"""Definition 1's default (0.435) on the mean body, whose narrowest neckline is
+0.4078 x its shoulder width: the reference pattern, so the template, is unchanged."""
+ARMHOLE_DEPTH_DEFAULT = 0.7941750961675464
+"""Definition 1's default (0.135 x height below the shoulder point) on the mean body."""
+ARMPIT_CLEARANCE_CM = 1.5
+"""The armhole's bottom lies at least this far below the armpit (the armpit is only
+~14 cm below the shoulder point in the A-pose, and smaller armholes held the arm root
+in a ring stretched 20-40 % in the drape)."""
+
+
+def neck_floor(m: Measurements) -> float:
+    """Half-width of the narrowest neckline on a body, cm."""
+    return NECK_BASE_EASE * m.neck_cm / (2 * np.pi)
+
+
+def armhole_limits(m: Measurements) -> tuple[float, float]:
+    """(highest, lowest) height of the armhole's bottom on a body, cm: ARMPIT_CLEARANCE_CM
+    below the armpit, and halfway from the chest line down to the waist (the lowest wins
+    when they cross)."""
+    low = 0.5 * (m.chest_z_cm + m.waist_z_cm)
+    return max(m.armpit_z_cm - ARMPIT_CLEARANCE_CM, low), low
 
 
 @dataclass(frozen=True)
@@ -31,9 +67,19 @@ class ShirtParams:
     chest_ease: float = param(0.06, 0.35, "x chest", "garment chest girth over the body's")
     hem_width: float = param(0.85, 1.35, "ratio", "hem width over chest width (fitted < 1 < A-line)")
     shoulder_width: float = param(0.92, 1.2, "x shoulder", "shoulder seam end to end, over the body's shoulder width")
-    neck_width: float = param(0.32, 0.55, "x shoulder", "neckline width over the body's shoulder width")
+    neck_width: float = param(
+        0.0, NECK_WIDTH_HIGH, "x shoulder",
+        "neckline width beyond the narrowest the neck allows (1.15 x the neck base's diameter), "
+        "over the body's shoulder width; widens the neckline and shortens the shoulder seam",
+        default=NECK_WIDTH_DEFAULT,
+    )
     neck_depth: float = param(0.02, 0.08, "x height", "front neckline drop below the side neck point")
-    armhole_depth: float = param(0.11, 0.16, "x height", "shoulder point to the bottom of the armhole")
+    armhole_depth: float = param(
+        0.0, 1.0, "ratio",
+        "armhole bottom from 1.5 cm below the armpit (0) to halfway from the chest line to the waist (1); "
+        "deepens the armhole and lengthens the sleeve cap",
+        default=ARMHOLE_DEPTH_DEFAULT,
+    )
     sleeve_length: float = param(0.15, 1.0, "x arm", "sleeve length along the arm from the shoulder point")
     sleeve_taper: float = param(0.6, 1.15, "ratio", "cuff width over sleeve width at the armhole, for a full-length sleeve")
 
@@ -74,15 +120,13 @@ def build(p: ShirtParams, m: Measurements) -> Pattern:
     hem_z = zn - p.length * H
     wc = m.chest_cm * (1.0 + p.chest_ease) / 4.0
     sx = p.shoulder_width * m.shoulder_width_cm / 2.0
-    nx = max(p.neck_width * m.shoulder_width_cm / 2.0, 1.15 * m.neck_cm / (2 * np.pi))
+    nx = neck_floor(m) + p.neck_width * m.shoulder_width_cm / 2.0
     # the shoulder line slopes from the side neck point through the shoulder point
     acro = m.shoulder_width_cm / 2.0
     zs = zn - (zn - m.shoulder_z_cm) * (sx - nx) / max(acro - nx, 1.0)
-    # the armhole ends below the armpit (at least 1.5 cm; the armpit is only ~14 cm
-    # below the shoulder point in the A-pose, and smaller armholes held the arm
-    # root in a ring stretched 20-40 % in the drape), and at most halfway from the
-    # chest line down to the waist
-    uz = max(min(m.shoulder_z_cm - p.armhole_depth * H, m.armpit_z_cm - 1.5), 0.5 * (m.chest_z_cm + m.waist_z_cm))
+    # the armhole ends between its two body limits (see armhole_limits)
+    z_high, z_low = armhole_limits(m)
+    uz = z_high + p.armhole_depth * (z_low - z_high)
 
     # side seam from the underarm down to the hem, never tighter than the body + MIN_EASE
     wh = p.hem_width * wc

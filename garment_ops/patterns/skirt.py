@@ -3,10 +3,21 @@
 Frames follow :mod:`garment_ops.patterns.core`: front panels (u, v) = (x, z),
 back panels (u, v) = (-x, z), centimetres. The side seams of front and back
 are translations of one curve, so they have equal length for any parameters.
+
+Parameter definition 2 (``PARAMS_VERSION``): the skirt's hip girth is the body's
+hip girth times (1 + ``hip_ease``), *plus* however much the gathered waist is wider
+than the least-eased hip (:func:`hip_girth`). Definition 1 took the larger of the
+two, so wherever the gathered waist was wider (a strong ``gather``) the whole
+lower part of ``hip_ease``'s range changed nothing (24 % of its steps). The side
+seam's exponent is ``3 ** flare_curve`` (definition 1: ``1 + 2 flare_curve``, the same
+ends): its steps now move the seam about evenly, where the upper half of the old range
+moved it less than 1 mm a step on skirts with little flare.
+:func:`garment_ops.patterns.migrate.migrate_params` maps old values.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +28,32 @@ from .core import Interface, Pattern, Stitch, bezier, line, symmetric_panel
 from .params import param
 from .sizing import max_girth, torso_girth
 
+HIP_EASE_LOW = 0.04
+"""The least hip ease, x hip girth."""
+HIP_EASE_DEFAULT = 0.06511430792572359
+"""Definition 1's default (0.145) on the mean body: its gathered top (at the default
+gather) is 8.2 cm wider than its hip at the least ease, so the same hip girth takes a
+smaller ease here. The reference pattern, so the template, is unchanged."""
+
+
+FLARE_CURVE_DEFAULT = math.log(2.0) / math.log(3.0)
+"""Exponent 2, definition 1's default (0.5 gave 1 + 2 x 0.5)."""
+
+
+def gathered_top(rise: float, waist_ease: float, band_width: float, gather: float, m: Measurements) -> float:
+    """The skirt's girth at its top, where it is gathered into the band, cm."""
+    H = m.height_cm
+    zw = m.waist_z_cm + rise * H
+    zt = zw - band_width * H
+    return gather * max_girth(m, zw, zt) * (1.0 + waist_ease)
+
+
+def hip_girth(hip_ease: float, c_top: float, m: Measurements) -> float:
+    """The skirt's girth at the hip, cm: the body's hip x (1 + hip_ease), plus the
+    gathered top's excess over the least-eased hip where the top is wider. Strictly
+    increasing in ``hip_ease`` (slope: the body's hip girth) and never below ``c_top``."""
+    return m.hip_cm * (1.0 + hip_ease) + max(0.0, c_top - m.hip_cm * (1.0 + HIP_EASE_LOW))
+
 
 @dataclass(frozen=True)
 class SkirtParams:
@@ -25,9 +62,19 @@ class SkirtParams:
     length: float = param(0.22, 0.50, "x height", "waistline to hem at the side seam")
     rise: float = param(-0.03, 0.0, "x height", "waistline above (0) or below the natural waist")
     waist_ease: float = param(0.03, 0.10, "x waist", "waistband girth over the body's girth")
-    hip_ease: float = param(0.04, 0.25, "x hip", "skirt girth at the hip over the body's hip girth")
+    hip_ease: float = param(
+        HIP_EASE_LOW, 0.25, "x hip",
+        "skirt girth at the hip over the body's hip girth (plus the gathered waist's excess over the hip "
+        "at the least ease, where it is wider); widens the skirt from the hip down, and the hem with it",
+        default=HIP_EASE_DEFAULT,
+    )
     flare: float = param(1.0, 2.2, "ratio", "hem girth over the skirt's hip girth")
-    flare_curve: float = param(0.0, 1.0, "ratio", "0: straight A-line from waist to hem; 1: fitted, flaring near the hem")
+    flare_curve: float = param(
+        0.0, 1.0, "ratio",
+        "0: straight A-line from waist to hem; 1: fitted, flaring near the hem (the side seam's exponent "
+        "3^flare_curve); shapes the side seam between the hip and the hem, where the skirt flares",
+        default=FLARE_CURVE_DEFAULT,
+    )
     front_drop: float = param(-0.02, 0.03, "x height", "centre-front hem below (+) or above the side hem")
     back_drop: float = param(0.0, 0.06, "x height", "centre-back hem below the side hem (high-low hem)")
     front_balance: float = param(-0.01, 0.03, "x hip", "how much wider the front is than the back")
@@ -45,7 +92,7 @@ def build(p: SkirtParams, m: Measurements) -> Pattern:
     delta = p.front_balance * m.hip_cm
     g = p.gather
     c_top = g * c_band
-    c_hip = max(m.hip_cm * (1.0 + p.hip_ease), c_top)
+    c_hip = hip_girth(p.hip_ease, c_top, m)
     z_hip = min(m.hip_z_cm, zt - 3.0)
     z_side = min(zw - p.length * H, z_hip - 5.0)
 
@@ -56,8 +103,9 @@ def build(p: SkirtParams, m: Measurements) -> Pattern:
     zs = np.linspace(z_side, zt, 48)
     tau = (zt - zs) / (zt - z_side)
     t0, f0 = c_top / 4.0, p.flare * c_hip / 4.0
-    design = t0 + (f0 - t0) * tau ** (1.0 + 2.0 * p.flare_curve)
-    ease = np.interp(zs, [z_hip, zt], [p.hip_ease, p.waist_ease])
+    design = t0 + (f0 - t0) * tau ** (3.0 ** p.flare_curve)
+    # the skirt's own ease at the hip (hip_ease, more where the gathered top widens it)
+    ease = np.interp(zs, [z_hip, zt], [c_hip / m.hip_cm - 1.0, p.waist_ease])
     girth = np.array([torso_girth(m, min(z, zt)) if z > z_hip else m.hip_cm for z in zs])
     need = girth * (1.0 + ease) / 4.0
     profile = 0.5 * (design + need + np.sqrt((design - need) ** 2 + 1.0))  # smooth max, 0.5 cm blend
