@@ -20,7 +20,9 @@ chunk lose writes)::
     <type>/split       (N,)          uint8    0 train, 1 test (written by the driver only)
 
 Group attributes carry the template faces and reference UVs, parameter names,
-ranges and units, the reason codes, the resolved config and the code version.
+ranges and units, the parameters' definition (``params_version``: absent in stores
+of definition 1, see :mod:`garment_ops.patterns.migrate`), the reason codes, the
+resolved config and the code version.
 
 Here: the schema, opening and checking a store, creating and growing it, and
 reading the status arrays. One sample's writes and reads are in
@@ -201,7 +203,7 @@ def check_root(root, url: str = "the store") -> dict:
 
 def type_attrs(config, garment_type: str) -> dict:
     """Group attributes of one type: template, parameter and reason descriptions."""
-    from garment_ops.patterns import GARMENTS, Material, specs, template
+    from garment_ops.patterns import GARMENTS, PARAMS_VERSION, Material, specs, template
     from garment_ops.patterns.sample import reference_measurements
     from garment_ops.body import NUM_BETAS, BETA_BOUND
 
@@ -220,6 +222,7 @@ def type_attrs(config, garment_type: str) -> dict:
         "vertex_panel": np.asarray(tpl.vertex_panel, np.int64),
         "param_names": [s.name for s in specs(g.params_cls)],
         "param_specs": [s.to_dict() for s in specs(g.params_cls)],
+        "params_version": PARAMS_VERSION,
         "material_names": [s.name for s in specs(Material)],
         "material_specs": [s.to_dict() for s in specs(Material)],
         "beta_names": [f"b{k}" for k in range(NUM_BETAS)],
@@ -324,9 +327,17 @@ def _prepare(config, url: str, code_version: str, storage_options: dict | None) 
         ident["garment_types"] = cfg["garment_types"]
         root.attrs.update(_jsonable({"config": cfg, "identity": ident}))
     n = config.samples_per_type
+    from garment_ops.patterns import PARAMS_VERSION
+
     for t in config.garment_types:
         if t in root:
             grp = root[t]
+            pv = grp.attrs.get("params_version", 1)
+            if pv != PARAMS_VERSION:
+                raise GarmentError(
+                    f"the store at {url} holds {t} parameters of definition {clip(pv)}; this code samples "
+                    f"definition {PARAMS_VERSION} (garment_ops.patterns.migrate): build a new store"
+                )
             have = int(grp["status"].shape[0])
             before[t] = have
             if n > have:

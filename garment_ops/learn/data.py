@@ -2,7 +2,10 @@
 
 Only samples with status ok are used. The store's own split decides train and test; a
 validation part (for early stopping) is drawn from the train split by a seeded
-permutation, so the same seed gives the same parts. Pure: zarr and numpy.
+permutation, so the same seed gives the same parts. Garment parameters are read in
+today's definitions: a store of an older one (``params_version``, absent: 1) has its
+values migrated on reading (:func:`garment_ops.patterns.migrate_params`, with each
+sample's body) and its parameter specs replaced by today's. Pure: zarr and numpy.
 """
 
 from __future__ import annotations
@@ -65,6 +68,36 @@ def type_group(url: str, garment_type: str, storage_options: dict | None = None)
     return attrs, root[garment_type]
 
 
+def current_param_attrs(attrs: dict) -> dict:
+    """A type group's attributes with the parameter specs of today's definitions (the
+    same dict when the store already holds them); ``params_migrated_from`` records the
+    stored definition when it was older."""
+    from garment_ops.patterns import PARAMS_VERSION, garment, specs
+    from garment_ops.patterns.migrate import check_version
+
+    version = check_version(attrs.get("params_version", 1), f"the store's {attrs.get('garment_type', '?')} params_version")
+    if version == PARAMS_VERSION:
+        return attrs
+    sp = specs(garment(attrs["garment_type"]).params_cls)
+    return {**attrs, "param_names": [s.name for s in sp], "param_specs": [s.to_dict() for s in sp],
+            "params_version": PARAMS_VERSION, "params_migrated_from": version}
+
+
+def current_params(attrs: dict, params: np.ndarray, betas: np.ndarray) -> np.ndarray:
+    """(n, d) stored parameters (in ``attrs["param_names"]`` order) -> today's definitions,
+    in today's parameter order."""
+    from garment_ops.patterns import PARAMS_VERSION, garment, migrate_params
+    from garment_ops.patterns.params import names as field_names
+
+    version = attrs.get("params_version", 1)
+    t = attrs["garment_type"]
+    stored = list(attrs["param_names"])
+    if version != PARAMS_VERSION and len(params):
+        params = migrate_params(t, stored, params, betas, version)
+    order = [stored.index(n) for n in field_names(garment(t).params_cls)]
+    return np.asarray(params, np.float64)[:, order] if len(params) else np.asarray(params, np.float64)
+
+
 def index_store(url: str, garment_type: str, *, val_fraction: float = 0.1, seed: int = 0,
                 storage_options: dict | None = None, max_train: int | None = None) -> TypeIndex:
     """Index the ok samples of one type. ``max_train`` keeps only the first that many
@@ -86,7 +119,7 @@ def index_store(url: str, garment_type: str, *, val_fraction: float = 0.1, seed:
     if max_train is not None:
         train = train[: max(2, int(max_train))]
     return TypeIndex(url, garment_type, np.sort(train).astype(np.int64), val.astype(np.int64), test.astype(np.int64),
-                     int(len(status)), int(ok.sum()), dict(grp.attrs), root_attrs)
+                     int(len(status)), int(ok.sum()), current_param_attrs(dict(grp.attrs)), root_attrs)
 
 
 @dataclass
@@ -95,7 +128,7 @@ class Samples:
 
     index: np.ndarray
     params: np.ndarray
-    """(n, d_G) garment parameters in their units."""
+    """(n, d_G) garment parameters in their units, today's definitions (see the module docstring)."""
     material: np.ndarray
     """(n, 3) stretch N/m, bend N*m, shear N/m."""
     betas: np.ndarray
@@ -125,10 +158,12 @@ def read_samples(url: str, garment_type: str, index: np.ndarray, *, sketches: bo
             return np.zeros((0,) + tuple(arr.shape[1:]), arr.dtype)
         return np.asarray(arr.oindex[(idx,) + (slice(None),) * (arr.ndim - 1)])
 
-    out = Samples(idx, take("params"), take("material"), take("betas"), take("verts").astype(np.float32),
+    betas = take("betas")
+    out = Samples(idx, take("params"), take("material"), betas, take("verts").astype(np.float32),
                   take("sketches") if sketches else None)
     if not (np.isfinite(out.verts).all() and np.isfinite(out.params).all() and np.isfinite(out.betas).all()):
         bad = idx[~(np.isfinite(out.verts).all((1, 2)) & np.isfinite(out.params).all(1))]
         raise GarmentError(f"{garment_type} samples {bad[:5].tolist()} of {url} are marked ok but hold NaN values "
                            "(a damaged store: rebuild those samples)")
+    out.params = current_params(dict(grp.attrs), out.params, out.betas)
     return out
