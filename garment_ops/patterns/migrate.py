@@ -25,7 +25,8 @@ that builds the same pattern. It is exact wherever the old value was alive; wher
 it was dead (clamped) every old value built one pattern, and the migration gives
 the new value of that pattern. What is left is measured by
 ``benchmarks/bench_param_migration.py`` (old and migrated patterns of stored
-samples, max vertex distance) and bounded by ``MIGRATION_TOLERANCE_MM``.
+samples, max vertex distance) and bounded by ``MIGRATION_TOLERANCE_MM``. Readers of
+stores apply it: :func:`garment_ops.learn.data.read_samples`.
 """
 
 from __future__ import annotations
@@ -41,9 +42,15 @@ from garment_ops.errors import GarmentError, ParameterError
 PARAMS_VERSION = 2
 """The garment-parameter definition this code builds patterns from."""
 
-MIGRATION_TOLERANCE_MM = 1.0
-"""How far (max over template vertices) a pattern built from migrated values may lie
-from the pattern its old values built (measured: see the module docstring)."""
+MIGRATION_TOLERANCE_MM = {"kimono": 0.01, "shirt": 0.01, "skirt": 5.0}
+"""How far (max over template vertices, mm) a pattern built from migrated values may lie
+from the pattern its old values built. Kimono and shirt migrate exactly. A skirt whose old
+``hip_ease`` was dead (the gathered top wider than the eased hip) maps to the least ease:
+the old dead values still nudged the side seam through its smooth max with the body's
+need (a 0.5 cm blend, so at most 5 mm; that drift was the < 1 mm per step of the dead
+range). Measured on 50 stored samples per type of train-v2 (a4001bb's patterns against
+migrated ones, coarse): kimono 0, shirt 0, skirt max 2.97 mm, 95th percentile 1.74,
+median 0 (``benchmarks/bench_param_migration.py``)."""
 
 
 def _measurements(betas) -> Any:
