@@ -11,7 +11,8 @@ width *beyond* the narrowest neckline the neck allows (definition 1 gave the
 whole width over the shoulder width and clamped it to that floor, so the lower
 third of its range changed nothing), and ``armhole_depth`` is where the armhole's
 bottom lies between its two body limits, 1.5 cm below the armpit and halfway
-from the chest line to the waist (definition 1 gave the depth below the shoulder
+from the chest line to the waist or 0.16 x height below the shoulder point if higher
+(definition 1 gave the depth below the shoulder
 point, x height, and clamped it to those limits: a third of its range was
 clamped). :func:`garment_ops.patterns.migrate.migrate_params` maps old values.
 """
@@ -51,11 +52,17 @@ def neck_floor(m: Measurements) -> float:
     return NECK_BASE_EASE * m.neck_cm / (2 * np.pi)
 
 
+ARMHOLE_MAX_DEPTH = 0.16
+"""The armhole's bottom lies at most this far below the shoulder point, x height
+(definition 1's deepest; on short-waisted bodies the chest-waist limit lies far below it
+and an armhole that deep folded the template mesh)."""
+
+
 def armhole_limits(m: Measurements) -> tuple[float, float]:
     """(highest, lowest) height of the armhole's bottom on a body, cm: ARMPIT_CLEARANCE_CM
-    below the armpit, and halfway from the chest line down to the waist (the lowest wins
-    when they cross)."""
-    low = 0.5 * (m.chest_z_cm + m.waist_z_cm)
+    below the armpit, and the higher of halfway from the chest line down to the waist and
+    ARMHOLE_MAX_DEPTH below the shoulder point (the lowest wins when they cross)."""
+    low = max(0.5 * (m.chest_z_cm + m.waist_z_cm), m.shoulder_z_cm - ARMHOLE_MAX_DEPTH * m.height_cm)
     return max(m.armpit_z_cm - ARMPIT_CLEARANCE_CM, low), low
 
 
@@ -76,7 +83,8 @@ class ShirtParams:
     neck_depth: float = param(0.02, 0.08, "x height", "front neckline drop below the side neck point")
     armhole_depth: float = param(
         0.0, 1.0, "ratio",
-        "armhole bottom from 1.5 cm below the armpit (0) to halfway from the chest line to the waist (1); "
+        "armhole bottom from 1.5 cm below the armpit (0) to halfway from the chest line to the waist, "
+        "at most 0.16 x height below the shoulder point (1); "
         "deepens the armhole and lengthens the sleeve cap",
         default=ARMHOLE_DEPTH_DEFAULT,
     )
