@@ -188,6 +188,36 @@ def test_evaluation_table_has_every_cell_and_the_baselines(trained, learn_store)
     assert nn["mesh_vert_mm"] < 1.0 and nn["garment_params_pct"] < 1e-3
 
 
+def test_closed_form_references_and_a_model_started_at_them(learn_store):
+    """The mean, ridge_hog and ridge_params rows on the synthetic store, and a model started
+    at the closed-form solution (init: ridge) that ends no worse than it began and stays
+    within reach of the references it started from."""
+    cfg = small_cfg(learn_store, epochs=30, patience=10, lr=3e-4, loss_weights=(1, 1, 1, 1), early_stop_on="loss",
+                    style_epochs=0, model=ModelConfig(s2l_width=64, n_pca=20, sketch_pca=48, s2l_dropout=0.3,
+                                                      linear_path=True, init="ridge"))
+    idx = index_store(learn_store, "skirt", val_fraction=0.2, seed=cfg.seed)
+    res, _ = train_local(idx, cfg)
+    assert res.start is not None and np.isfinite(res.start["val_loss"])
+    best_val = min([h["val_loss"] for h in res.history] + [res.start["val_loss"]])
+    kept = res.start["val_loss"] if res.best_epoch == 0 else res.history[res.best_epoch - 1]["val_loss"]
+    assert kept == pytest.approx(best_val)  # the start is a candidate: training never ends worse
+    b = Baselines(res.bank["hog"].astype(np.float32), res.bank["p_unit"], res.bank["m"], res.baseline)
+    te = read_samples(learn_store, "skirt", idx.part("val"))
+    r = evaluate(res.model, te, b)
+    for name in ("mean", "ridge_hog"):
+        assert set(r["baselines"][name]["sketch"]) == set(MX.KEYS)
+    assert set(r["baselines"]["ridge_params"]["params"]) == {"mesh_pca_pct", "mesh_vert_pct", "mesh_vert_mm"}
+    mean, ridge = r["baselines"]["mean"]["sketch"], r["baselines"]["ridge_hog"]["sketch"]
+    # the synthetic drapes are a smooth function of the parameters: the references learn it
+    assert ridge["mesh_vert_pct"] < 0.8 * mean["mesh_vert_pct"]
+    assert r["baselines"]["ridge_params"]["params"]["mesh_vert_pct"] < 0.5 * mean["mesh_vert_pct"]
+    # the model began at them (up to the shared K-dim code and one penalty for P and M)
+    assert r["sketch"]["mesh_vert_pct"] < 1.25 * ridge["mesh_vert_pct"]
+    assert r["params"]["mesh_vert_pct"] < 1.25 * r["baselines"]["ridge_params"]["params"]["mesh_vert_pct"] + 0.05
+    with pytest.raises(GarmentError, match="init: ridge needs linear_path"):
+        ModelConfig(init="ridge", sketch_pca=16)
+
+
 class _Recorder(Context):
     def __init__(self, stop_after: int | None = None):
         self.states, self.stop_after = {}, stop_after

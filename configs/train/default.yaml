@@ -8,16 +8,21 @@ model:
   feature: hog            # hog: the fixed 6,084-d HOG; cnn: a small CNN trained end to end
   latent_dim: 100         # K
   n_pca: 200              # mesh PCA coefficients (fewer when the train split is smaller)
-  s2l_width: 512
+  s2l_width: 256
+  sketch_pca: 384         # the encoder sees the HOG's whitened PCA (0: the raw 6,084-d HOG)
+  s2l_dropout: 0.3
   norm: none              # batch: the paper's BatchNorm (memorises on a few hundred drapes)
   residual: true
+  linear_path: true       # each mapping = a linear map + blocks that learn what it misses
+  init: ridge             # start every linear map at its closed-form ridge solution (random: the paper's)
 epochs: 300               # at most; early stopping on the validation part usually ends sooner
 batch_size: 64
-lr: 0.001                 # Adam
+lr: 0.0003                # Adam (the blocks only; the closed-form linear maps stay fixed)
 lr_schedule: cosine
 min_lr_fraction: 0.02
 weight_decay: 0.00001
-loss_weights: [40, 40, 1, 1]   # w1..w4: P from S, M from S, M from P, P from P (the paper's ratio)
+loss_weights: [1, 1, 1, 1]     # w1..w4: P from S, M from S, M from P, P from P (targets normalised: each term starts near 1/12)
+early_stop_on: loss       # the sum of the terms on the validation part
 patience: 60
 val_fraction: 0.1
 seed: 0

@@ -83,6 +83,11 @@ class ModelConfig:
     """Blocks whose input and output widths agree add their input (a skip connection;
     without normalisation a 10-block plain stack trains slowly)."""
     linear_path: bool = False
+    init: str = "random"
+    """How the mappings start: "random" (torch's default initialisation) or "ridge" (each
+    linear path at the closed-form ridge solution, the blocks' last layers at zero; see
+    :mod:`garment_ops.learn.warmstart`; needs ``linear_path`` and the hog feature with
+    ``sketch_pca``)."""
     """Each mapping adds a plain linear map of its input to its blocks' output, so the best
     linear map (what a ridge regression finds) is within reach and the blocks learn what it
     misses. Measured: without it P -> L -> M stayed 1.3-3x worse than a linear ridge map."""
@@ -102,6 +107,10 @@ class ModelConfig:
             raise GarmentError(f"norm must be one of {', '.join(NORMS)}, got {self.norm!r}")
         if not isinstance(self.residual, bool):
             raise GarmentError(f"residual must be true or false, got {self.residual!r}")
+        if self.init not in ("random", "ridge"):
+            raise GarmentError(f"init must be random or ridge, got {self.init!r}")
+        if self.init == "ridge" and not (self.linear_path and self.feature == "hog" and self.sketch_pca):
+            raise GarmentError("init: ridge needs linear_path: true, feature: hog and sketch_pca > 0")
         if not isinstance(self.linear_path, bool):
             raise GarmentError(f"linear_path must be true or false, got {self.linear_path!r}")
         if not (isinstance(self.dropout, (int, float)) and 0.0 <= float(self.dropout) < 1.0):

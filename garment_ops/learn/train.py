@@ -119,6 +119,8 @@ class FitResult:
     style: dict = field(default_factory=dict)
     """Siamese metric figures (correlation with HOG distances on validation pairs, ...)."""
     seconds: float = 0.0
+    start: dict | None = None
+    """With ``init: ridge``: the closed-form start's validation terms (what training had to beat)."""
 
 
 # ---------------------------------------------------------------- data of one shard
@@ -189,6 +191,8 @@ def fit(model: GarmentModel, train: Samples, val: Samples, cfg: TrainConfig, ctx
         mean, proj = fit_sketch_pca(h_all, model.config.sketch_pca)
         model.net.hog_mean.copy_(torch.as_tensor(mean))
         model.net.hog_proj.copy_(torch.as_tensor(proj))
+    if model.config.init == "ridge" and not resume:
+        _warm_start(model, tr, cfg, ctx)
     dev = torch.device(ctx.device)
     net = model.net.to(dev)
     baseline = direct_s2m(model.config, model.pca.k, model.sketch_px).to(dev) if cfg.baseline else None
@@ -208,6 +212,18 @@ def fit(model: GarmentModel, train: Samples, val: Samples, cfg: TrainConfig, ctx
         start_epoch, history, bad, best = int(resume["epoch"]) + 1, list(resume["history"]), int(resume["bad"]), dict(resume["best"])
         ctx.log(f"train {model.garment_type}: resumed after epoch {start_epoch} of {cfg.epochs}")
 
+    start = None
+    if model.config.init == "ridge" and not resume:
+        # the closed-form start is a candidate too: training keeps it unless it does better
+        v0 = _val_terms(joint, va, dev, ctx)
+        if v0 is not None:
+            wv0 = np.asarray(cfg.loss_weights)
+            terms0 = dict(zip(TERMS, v0[:4]))
+            mon0 = float((wv0 * v0[:4]).sum()) if cfg.early_stop_on == "loss" else float(terms0[cfg.early_stop_on])
+            best.update(val=mon0, epoch=0, net=_copy_state(net))
+            start = {"val_loss": float((wv0 * v0[:4]).sum()), **{f"val_{t}": float(v) for t, v in terms0.items()}}
+            ctx.log(f"train {model.garment_type}: closed-form start, val loss {float((wv0 * v0[:4]).sum()):.4f} "
+                    f"(m_from_s {terms0['m_from_s']:.4f}, m_from_p {terms0['m_from_p']:.4f})")
     stopped = False
     epoch = start_epoch - 1
     for epoch in range(start_epoch, cfg.epochs):
@@ -296,7 +312,7 @@ def fit(model: GarmentModel, train: Samples, val: Samples, cfg: TrainConfig, ctx
     model.net.eval()
     bank = {"hog": h_all.astype(np.float16), "p_unit": p_all.astype(np.float32), "m": m_all.astype(np.float32)}
     return FitResult(model, history, int(best["epoch"]), len(history), stopped, baseline, bank, style,
-                     time.perf_counter() - t_start)
+                     time.perf_counter() - t_start, start)
 
 
 class _Joint:  # replaced by a torch Module subclass on first use (keeps torch out of import time)
@@ -331,6 +347,29 @@ class _Joint:  # replaced by a torch Module subclass on first use (keeps torch o
                 return out + ((self.baseline(x),) if self.baseline is not None else ())
 
         return Joint(net, baseline)
+
+
+def _warm_start(model: GarmentModel, tr: _Arrays, cfg: TrainConfig, ctx: Context) -> None:
+    """Start every mapping at its closed-form linear solution over the whole train part."""
+    from .warmstart import apply_warm_start, warm_start
+
+    net = model.net
+    mean, proj = net.hog_mean.cpu().numpy().astype(np.float64), net.hog_proj.cpu().numpy().astype(np.float64)
+    norms = np.linalg.norm(proj, axis=0)
+    scale = np.where(norms > 0, 1.0 / np.where(norms > 0, norms, 1.0), 0.0)
+    parts = ctx.all_gather((tr.x, tr.p, tr.m))
+    x = np.concatenate([q[0] for q in parts])
+    # the clean view only: a ridge fitted on the augmented views too did worse on clean sketches
+    # (skirt, train-v2: 25.3 against 23.7 mm); the blocks still train on every view
+    feat = ((x[:, 0] - mean) @ proj)[:, None]
+    w = cfg.loss_weights
+    ws = warm_start(feat, scale, np.concatenate([q[1] for q in parts]), np.concatenate([q[2] for q in parts]),
+                    model.config.latent_dim, weights=(w[0] + w[3], w[1] + w[2]))
+    apply_warm_start(net, ws)
+    for name in ("s2l", "p2l", "l2p", "l2m"):
+        getattr(net, name).linear.requires_grad_(False)  # Adam's steps would walk off the optimum
+    ctx.log(f"train {model.garment_type}: closed-form start (the latent code keeps {100 * ws.explained:.1f} % "
+            f"of the target variance)")
 
 
 def _copy_state(module) -> dict:
