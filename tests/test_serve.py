@@ -212,6 +212,8 @@ def test_sketch_to_garment_by_upload_and_by_base64(service, png):
         assert spec["low"] <= a["params"][spec["name"]] <= spec["high"]
         assert a["units"][spec["name"]] == spec["unit"]
     assert set(a["material"]) == {"stretch", "bend", "shear"} and len(a["betas"]) == 10
+    # honest targets: what a front sketch cannot show is said so, and the framing is named
+    assert set(a["not_read_from_sketch"]) == {"betas", "material"} and a["framing"] == "canvas"
     sk = Image.open(io.BytesIO(base64.b64decode(a["sketch_png_base64"])))
     assert sk.size == (224, 224)
     ink = np.asarray(sk.convert("L")) < 128

@@ -182,7 +182,8 @@ def train_loop_per_worker(loop_config: dict) -> None:
         save_baselines(Path(tmp) / "model", res)
         (Path(tmp) / "fit.json").write_text(json.dumps({
             "history": res.history, "best_epoch": res.best_epoch, "epochs_run": res.epochs_run,
-            "stopped_early": res.stopped_early, "style": res.style, "seconds": res.seconds}, default=float))
+            "stopped_early": res.stopped_early, "style": res.style, "seconds": res.seconds, "start": res.start,
+            "grad_scales": res.grad_scales}, default=float))
         final = ray.train.Checkpoint.from_directory(tmp)
     ray.train.report({"epoch": float(res.epochs_run), "final": 1.0}, checkpoint=final)
     if tmp:
@@ -434,8 +435,13 @@ def _log_results(uri, run_id, model, rep: TypeReport, history, fitinfo, test, ba
             for k, v in rep.evaluation.get(part, {}).items():
                 flat[f"test.{part}.{k}"] = v
         for b, rows in rep.evaluation.get("baselines", {}).items():
-            for k, v in rows["sketch"].items():
-                flat[f"test.baseline.{b}.{k}"] = v
+            for src, row in rows.items():  # "sketch", or "params" (ridge_params)
+                for k, v in row.items():
+                    flat[f"test.baseline.{b}{'' if src == 'sketch' else '.' + src}.{k}"] = v
+        for k, v in (fitinfo.get("start") or {}).items():
+            flat[f"start.{k}"] = v  # the closed-form start's validation terms
+        for k, v in (fitinfo.get("grad_scales") or {}).items():
+            flat[f"grad_scale.{k}"] = v
         flat.update({"train_seconds": rep.train_seconds, "epochs_run": rep.epochs_run, "best_epoch": rep.best_epoch,
                      "train_samples_per_s": rep.samples_per_s, **{k: v for k, v in fitinfo.get("style", {}).items()}})
         mlflow.log_metrics({k: float(v) for k, v in flat.items() if v is not None and np.isfinite(float(v))})

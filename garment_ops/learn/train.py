@@ -120,6 +120,8 @@ class FitResult:
     """Siamese metric figures (correlation with HOG distances on validation pairs, ...)."""
     seconds: float = 0.0
     start: dict | None = None
+    grad_scales: dict | None = None
+    """Each unweighted term's mean gradient norm on the trainable weights before training."""
     """With ``init: ridge``: the closed-form start's validation terms (what training had to beat)."""
 
 
@@ -224,6 +226,15 @@ def fit(model: GarmentModel, train: Samples, val: Samples, cfg: TrainConfig, ctx
             start = {"val_loss": float((wv0 * v0[:4]).sum()), **{f"val_{t}": float(v) for t, v in terms0.items()}}
             ctx.log(f"train {model.garment_type}: closed-form start, val loss {float((wv0 * v0[:4]).sum()):.4f} "
                     f"(m_from_s {terms0['m_from_s']:.4f}, m_from_p {terms0['m_from_p']:.4f})")
+    grad_scales = None
+    if not resume:
+        grad_scales = _gradient_scales(trainable, [p_ for p_ in params if p_.requires_grad], tr, per_rank, dev, cfg)
+        if grad_scales is not None:
+            g = np.asarray([grad_scales[t] for t in TERMS])
+            rule = (1.0 / np.maximum(g, 1e-12)) / np.mean(1.0 / np.maximum(g, 1e-12))
+            ctx.log(f"train {model.garment_type}: mean gradient of each term "
+                    + ", ".join(f"{t} {v:.3g}" for t, v in grad_scales.items())
+                    + "; equal gradient scales need loss_weights " + str([round(float(x), 2) for x in rule]))
     stopped = False
     epoch = start_epoch - 1
     for epoch in range(start_epoch, cfg.epochs):
@@ -312,7 +323,7 @@ def fit(model: GarmentModel, train: Samples, val: Samples, cfg: TrainConfig, ctx
     model.net.eval()
     bank = {"hog": h_all.astype(np.float16), "p_unit": p_all.astype(np.float32), "m": m_all.astype(np.float32)}
     return FitResult(model, history, int(best["epoch"]), len(history), stopped, baseline, bank, style,
-                     time.perf_counter() - t_start, start)
+                     time.perf_counter() - t_start, start, grad_scales)
 
 
 class _Joint:  # replaced by a torch Module subclass on first use (keeps torch out of import time)
@@ -347,6 +358,29 @@ class _Joint:  # replaced by a torch Module subclass on first use (keeps torch o
                 return out + ((self.baseline(x),) if self.baseline is not None else ())
 
         return Joint(net, baseline)
+
+
+def _gradient_scales(joint, params: list, tr: _Arrays, per_rank: int, dev, cfg: TrainConfig, batches: int = 4) -> dict | None:
+    """The paper's rule measured: the mean L2 norm, over a few training batches, of each
+    unweighted term's gradient on the trainable weights ({term: norm}); None without any."""
+    import torch
+    import torch.nn.functional as F
+
+    if not params:
+        return None
+    rng = np.random.default_rng([cfg.seed, 0x6AD])
+    sums = np.zeros(len(TERMS))
+    joint.train()
+    for _ in range(batches):
+        rows = rng.choice(len(tr.p), min(per_rank, len(tr.p)), replace=False)
+        views = rng.integers(0, tr.x.shape[1], len(rows))
+        x, p, m = (torch.as_tensor(a).to(dev) for a in (tr.x[rows, views], tr.p[rows], tr.m[rows]))
+        out = joint(x, p)
+        terms = [F.mse_loss(out[0], p), F.mse_loss(out[1], m), F.mse_loss(out[2], m), F.mse_loss(out[3], p)]
+        for i, term in enumerate(terms):
+            grads = torch.autograd.grad(term, params, retain_graph=i < len(terms) - 1, allow_unused=True)
+            sums[i] += math.sqrt(sum(float((g ** 2).sum()) for g in grads if g is not None))
+    return {t: float(v / batches) for t, v in zip(TERMS, sums)}
 
 
 def _warm_start(model: GarmentModel, tr: _Arrays, cfg: TrainConfig, ctx: Context) -> None:

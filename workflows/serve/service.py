@@ -10,6 +10,13 @@ from .config import ServeConfig
 from .jobs import Busy, jobs_actor
 from .models import Loaded, ModelSet, NotServed
 
+NOT_READ_FROM_SKETCH = {
+    "betas": "a front sketch does not show the body: predicted at about the mean predictor's error",
+    "material": "a front sketch does not show the fabric: predicted at about the mean predictor's error",
+}
+"""What a sketch query returns but cannot read from a sketch (garment evaluate: betas and
+material from a sketch score like the training mean; R^2 <= 0.08 from HOG)."""
+
 
 class DesignService:
     """What the endpoints do, in plain Python: models in, JSON-ready dicts out.
@@ -85,6 +92,7 @@ class DesignService:
         d = check_design(t, _clip_to_ranges(t, params), _clip_to_ranges("material", material),
                          np.clip(betas, -_beta_bound(), _beta_bound()))
         return {**d.to_dict(), "model_version": m.version, "units": _units(t), "framing": framing,
+                "not_read_from_sketch": NOT_READ_FROM_SKETCH,
                 "sketch_png_base64": _png_base64(to_uint8(sk)), "mesh": mesh_payload(verts, m.faces, m.uv)}, m
 
     def interpolate(self, t: str, a: dict, b: dict, steps: int) -> dict:
