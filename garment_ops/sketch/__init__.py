@@ -25,6 +25,7 @@ API (all pure; nothing runs at import)::
     augment_strokes(strokes, config, rng) -> (strokes, width_scale, blur)
     normalize_user_sketch(image_or_path, config, fit=False) -> (S, S) float32, white = 1
     window_transform(config) -> (s px/m, t)               # world (x, z) -> pixels, body framing
+    silhouette_outline(verts, faces, config) -> [(k, 2)]   # a body's outline in the window (the mannequin)
     sketch_identity(config), check_framing(a, b)          # what drew a set of sketches
     hog_descriptor(img) -> (6084,) float32 for 224 x 224;  hog_distance(a, b) -> float
     hog_descriptors(imgs) -> (n, 6084) float32               # vectorised, equal to scikit-image's
@@ -38,6 +39,7 @@ from .hog import hog_descriptor, hog_descriptors, hog_distance
 from .io import SketchImageError, load_png, save_png
 from .render import VIEW, extract_strokes, render_sketch
 from .identity import SKETCH_CODE_VERSION, check_framing, identity_of_store, sketch_config_of, sketch_identity
+from .silhouette import silhouette_mask, silhouette_outline
 from .strokes import Stroke, draw_strokes, fit_strokes, frame_strokes, frame_transform, window_transform
 from .user import normalize_user_sketch
 
@@ -66,6 +68,8 @@ __all__ = [
     "normalize_user_sketch",
     "render_sketch",
     "save_png",
+    "silhouette_mask",
+    "silhouette_outline",
     "sketch_config_of",
     "sketch_identity",
     "window_transform",
