@@ -196,6 +196,32 @@ def test_body_mesh(service):
     assert call(service["url"], "v1/body", {"betas": [5.0] * 10})[0] == 422
 
 
+def test_body_silhouette(service):
+    """GET v1/body/silhouette: the mannequin of the UI's canvas, the body's outline in the
+    sketch window (pixels of the 224 px sketch, 140 px/m, feet on the bottom edge)."""
+    from garment_ops.body import make_body
+    from garment_ops.sketch.silhouette import silhouette_outline
+
+    betas = [-1.0] + [0.0] * 9
+    st, out, _ = call(service["url"], "v1/body/silhouette?betas=" + ",".join(map(str, betas)))
+    assert st == 200, out
+    assert out["size"] == 224 and out["px_per_m"] == 140.0 and out["window"] == [0.0, 0.8, 1.6]
+    body = make_body(betas)
+    assert out["height_m"] == pytest.approx(float(body.verts[:, 2].max()), abs=1e-3)
+    pts = np.concatenate([np.asarray(p) for p in out["polygons"]])
+    assert pts[:, 1].max() == pytest.approx(224, abs=0.5)
+    assert abs(224 - pts[:, 1].min() - 140 * out["height_m"]) <= 2
+    want = silhouette_outline(body.verts, body.faces)
+    assert [len(p) for p in out["polygons"]] == [len(p) for p in want]
+    st2, mean, _ = call(service["url"], "v1/body/silhouette")  # no betas: the mean body
+    assert st2 == 200 and mean["betas"] == [0.0] * 10 and mean["polygons"] != out["polygons"]
+    assert call(service["url"], "v1/body/silhouette?type=skirt")[0] == 200
+    for bad in ("betas=1,2", "betas=a,b", "betas=nan,0,0,0,0,0,0,0,0,0", "betas=" + ",".join(["5"] * 10),
+                "type=bogus"):
+        st, out, _ = call(service["url"], "v1/body/silhouette?" + bad)
+        assert st == 422 and out["detail"], (bad, out)
+
+
 # ---------------------------------------------------------------- sketch
 
 

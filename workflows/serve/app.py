@@ -181,6 +181,21 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
     def body(req: BodyIn = Body(default_factory=BodyIn)):
         return FastJSON(service.body(req.betas))
 
+    @app.get("/v1/body/silhouette", tags=["design"])
+    def silhouette(betas: str | None = Query(None, max_length=400, description=(
+                       f"10 body-shape coefficients, comma-separated, each within +-{bound:g} (none: the mean body)")),
+                   type: GType | None = Query(None, description="frame it as this type's model reads sketches "
+                                              "(none: the default sketch window)")):
+        """The body seen from the front in the sketch window (the mannequin under the UI's canvas):
+        polygons of (col, row) pixels of a ``size`` px sketch image, even-odd filled."""
+        b = None
+        if betas is not None:
+            try:
+                b = [float(x) for x in betas.split(",")]
+            except ValueError:
+                raise HTTPException(422, "betas: 10 comma-separated numbers, e.g. 0.5,0,0,0,0,0,0,0,0,0") from None
+        return FastJSON(service.silhouette(b, type))
+
     @app.post("/v1/drape", tags=["design"], responses=glb_doc)
     def drape(req: DesignIn, format: str = Format):
         out, m = service.drape(req.type, req.params, req.material, req.betas)

@@ -149,6 +149,33 @@ class DesignService:
             self._body_cache[key] = hit
         return hit
 
+    def silhouette(self, betas, t: str | None = None) -> dict:
+        """The body's frontal silhouette in the sketch window (the mannequin of the canvas):
+        polygons in pixels of the sketch image, see
+        :func:`garment_ops.sketch.silhouette.silhouette_outline`. ``t``: frame it as that
+        type's model reads sketches (its window and size); None: the default SketchConfig."""
+        from garment_ops.body import make_body
+        from garment_ops.body.model import validate_betas
+        from garment_ops.sketch import SketchConfig
+        from garment_ops.sketch.silhouette import silhouette_outline
+        from garment_ops.sketch.strokes import window_transform
+
+        b = validate_betas(np.zeros(10) if betas is None else betas)
+        cfg = SketchConfig() if t is None else self.models.get(t).model.sketch_config()
+        key = ("silhouette", tuple(np.round(b, 6)), cfg.size, tuple(cfg.window))
+        hit = self._body_cache.get(key)
+        if hit is None:
+            body = make_body(b)
+            s, _ = window_transform(cfg)
+            hit = {"betas": [float(x) for x in b], "framing": cfg.framing, "size": int(cfg.size),
+                   "window": [float(x) for x in cfg.window], "px_per_m": float(s),
+                   "height_m": round(float(body.verts[:, 2].max()), 4),
+                   "polygons": [np.round(p, 2).tolist() for p in silhouette_outline(body.verts, body.faces, cfg)]}
+            if len(self._body_cache) > 32:
+                self._body_cache.pop(next(iter(self._body_cache)))
+            self._body_cache[key] = hit
+        return hit
+
     # ------------------------------------------------------------ simulation hand-off
     def jobs(self):
         if self._jobs is None:
