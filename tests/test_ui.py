@@ -21,6 +21,7 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -153,6 +154,68 @@ def skirt_png(path: Path) -> Path:
     return path
 
 
+def png_rgb(data: bytes):
+    """PNG bytes -> (h, w, 3) uint8."""
+    import numpy as np
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"))
+
+
+def canvas_png(page: Page) -> bytes:
+    """The sketch canvas's own pixels (what the designer sees on it), as PNG bytes."""
+    import base64
+
+    url = page.evaluate("() => document.getElementById('sketch-canvas').toDataURL('image/png')")
+    return base64.b64decode(url.split(",", 1)[1])
+
+
+def sent_png(page: Page) -> bytes:
+    """The last image the page sent to v1/sketch (RECORD_UPLOADS), as bytes."""
+    import base64
+
+    b64 = page.evaluate("""async () => { const b = window.__sent[window.__sent.length - 1];
+        const u = new Uint8Array(await b.arrayBuffer()); let s = '';
+        for (let i = 0; i < u.length; i += 8192) s += String.fromCharCode(...u.subarray(i, i + 8192));
+        return btoa(s); }""")
+    return base64.b64decode(b64)
+
+
+def mannequin_mask(betas, side: int):
+    """Where the body covers a side x side canvas at the sketch window's scale (the pure function)."""
+    from garment_ops.body import make_body
+    from garment_ops.sketch import SketchConfig
+    from garment_ops.sketch.silhouette import silhouette_mask
+
+    body = make_body(betas)
+    return silhouette_mask(body.verts, body.faces, SketchConfig(size=side)), float(body.verts[:, 2].max())
+
+
+def draw_skirt_on_mannequin(page: Page) -> None:
+    """A knee-length A-line skirt drawn over the mean body's mannequin: waist at the waist
+    joint's height (0.99 m), hem at the knee (0.48 m), in metres of the sketch window."""
+    box = page.locator("#sketch-canvas").bounding_box()
+    cx, cz, side = 0.0, 0.8, 1.6  # SketchConfig.window
+
+    def at(x, z):
+        return (box["x"] + (0.5 + (x - cx) / side) * box["width"], box["y"] + (0.5 - (z - cz) / side) * box["height"])
+
+    def stroke(points):
+        page.mouse.move(*at(*points[0]))
+        page.mouse.down()
+        for p in points[1:]:
+            page.mouse.move(*at(*p), steps=6)
+        page.mouse.up()
+
+    stroke([(-0.14, 0.99), (0.14, 0.99)])                                  # waist
+    stroke([(-0.145, 0.95), (0.145, 0.95)])                                # waistband seam
+    for sgn in (-1, 1):                                                    # sides over the hips
+        stroke([(sgn * 0.14, 0.99), (sgn * 0.145, 0.95), (sgn * 0.185, 0.84), (sgn * 0.23, 0.66), (sgn * 0.27, 0.48)])
+    stroke([(-0.27, 0.48), (-0.14, 0.455), (0.0, 0.45), (0.14, 0.455), (0.27, 0.48)])  # hem
+    stroke([(-0.06, 0.90), (-0.09, 0.68), (-0.11, 0.46)])                  # folds
+    stroke([(0.07, 0.88), (0.10, 0.66), (0.12, 0.46)])
+
+
 # ---------------------------------------------------------------- fixtures
 
 
@@ -221,7 +284,8 @@ def test_draw_and_infer(page):
     choose_skirt(page)
     before = hook(page)
     # pen and touch draw too; undo takes a stroke back, clear leaves a white canvas
-    assert page.evaluate(DARK_PIXELS)[0] == 0
+    blank = page.evaluate(DARK_PIXELS)  # the mannequin alone: light grey, nothing dark
+    assert blank[0] == 0 and blank[1] > 0
     pointer_stroke(page, "pen", [(0.1, 0.1), (0.3, 0.2), (0.5, 0.1)])
     pen = page.evaluate(DARK_PIXELS)[0]
     pointer_stroke(page, "touch", [(0.1, 0.9), (0.5, 0.95)])
@@ -229,7 +293,7 @@ def test_draw_and_infer(page):
     page.click("#undo")
     assert page.evaluate(DARK_PIXELS)[0] == pen
     page.click("#clear")
-    assert page.evaluate(DARK_PIXELS) == [0, 0]
+    assert page.evaluate(DARK_PIXELS) == blank
     draw_skirt(page)
     dark, _ = page.evaluate(DARK_PIXELS)
     width = page.evaluate("() => document.getElementById('sketch-canvas').width")
@@ -436,3 +500,105 @@ def test_simulate(page):
     assert h2["view"] == "predicted" and h2["checksum"] != sim
     page.click("#view-simulated")
     assert hook(page)["checksum"] == sim
+
+
+# ---------------------------------------------------------------- the mannequin
+
+
+def test_the_mannequin_is_drawn_at_the_sketch_windows_scale_and_follows_the_body(page):
+    """The canvas shows the body's silhouette in light grey exactly where the service's
+    framing puts the body (the pure function's mask at the canvas's size), nothing far
+    outside it, and a body slider moves it."""
+    from scipy.ndimage import binary_dilation, binary_erosion
+
+    choose_skirt(page)
+    m = page.evaluate("() => window.__garment.state.mannequin")
+    assert m["window"] == [0.0, 0.8, 1.6] and m["size"] == 224 and m["px_per_m"] == 140.0
+    assert page.evaluate("() => window.__garment.mannequinVersion") >= 1
+    assert page.evaluate(DARK_PIXELS)[0] == 0  # faint: no pixel near the ink threshold
+
+    def check(betas):
+        img = png_rgb(canvas_png(page))
+        side = img.shape[0]
+        mask, height = mannequin_mask(betas, side)
+        grey = img.min(axis=2) < 250
+        assert not (grey & ~binary_dilation(mask, iterations=3)).any(), "mannequin pixels far off the body"
+        inner = binary_erosion(mask, iterations=3)
+        assert inner.sum() > 0.05 * side * side and grey[inner].mean() > 0.99
+        rows = np.flatnonzero(grey.any(axis=1))
+        assert rows.max() >= side - 3  # the feet on the window's bottom edge
+        return img, rows.min(), height
+
+    img0, top0, _ = check(hook(page)["betas"])
+    assert top0 <= 1  # the mean body (1.61 m) reaches over the 1.6 m window's top
+    v0 = page.evaluate("() => window.__garment.mannequinVersion")
+    set_slider(page, "body", "beta0", 0.1)  # beta0 = -0.8: a shorter body
+    page.wait_for_function(f"() => window.__garment.mannequinVersion > {v0}")
+    settle(page)
+    betas = hook(page)["betas"]
+    assert betas[0] < -0.5
+    img1, top1, height1 = check(betas)
+    assert (img0 != img1).any(axis=2).sum() > 1000
+    side = img1.shape[0]
+    assert abs(top1 - (side - side / 1.6 * height1)) <= 3  # its height at the window's px per metre
+    shot(page, "09-mannequin-short-body")
+
+
+def test_the_drawing_sent_has_no_mannequin_and_body_and_material_are_marked(page):
+    choose_skirt(page)
+    for g in ("body", "material", "garment"):
+        expect(page.locator(f"#not-read-{g}")).to_be_hidden()
+    draw_skirt_on_mannequin(page)
+    shown = canvas_png(page)
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    (ARTIFACTS / "mannequin_canvas.png").write_bytes(shown)
+    if os.environ.get("GARMENT_UPDATE_SCREENSHOTS"):  # the README's picture (dashboards/screenshots)
+        (REPO / "dashboards" / "screenshots").mkdir(exist_ok=True)
+        (REPO / "dashboards" / "screenshots" / "mannequin_canvas.png").write_bytes(shown)
+    page.click("#infer")
+    expect(page.locator("#normalised-sketch")).to_be_visible()
+    settle(page)
+    assert page.get_attribute("#status", "data-kind") == "ok", page.text_content("#status")
+    # the drawing alone went out: white wherever the canvas shows only the mannequin
+    sent, seen = png_rgb(sent_png(page)), png_rgb(shown)
+    assert sent.shape == seen.shape
+    from scipy.ndimage import binary_dilation
+
+    # the mannequin's fill (#ececec) a few px away from any stroke (whose anti-aliased fringe
+    # may differ by a pixel between the shown and the sent canvas)
+    ink = seen.max(axis=2) < 128
+    only_mannequin = (seen == 0xEC).all(axis=2) & ~binary_dilation(ink, iterations=5)
+    assert only_mannequin.sum() > 5000
+    assert (sent[only_mannequin] == 255).all()
+    assert (sent[ink].max(axis=1) < 128).mean() > 0.99  # and every stroke
+    assert page.evaluate("() => window.__garment.state.inferred.framing") == "canvas"
+    # body shape and material are marked as not read from the sketch, the pattern is not
+    for g in ("body", "material"):
+        mark = page.locator(f"#not-read-{g}")
+        expect(mark).to_be_visible()
+        assert mark.text_content() == "not read from the sketch"
+        assert "front sketch does not show" in mark.get_attribute("title")
+        assert "training set's mean" in mark.get_attribute("title")
+    expect(page.locator("#not-read-garment")).to_be_hidden()
+    shot(page, "10-not-read-marks")
+    set_slider(page, "body", "beta1", 0.6)  # the designer sets the body: it is theirs now
+    settle(page)
+    expect(page.locator("#not-read-body")).to_be_hidden()
+    expect(page.locator("#not-read-material")).to_be_visible()
+
+
+def test_fit_drawing_to_window(page):
+    choose_skirt(page)
+    page.check("#fit-drawing")
+    assert page.evaluate(DARK_PIXELS) == [0, 0]  # no mannequin: its scale no longer matters
+    draw_skirt(page)
+    with page.expect_request(lambda r: "/v1/sketch" in r.url) as sent:
+        page.click("#infer")
+    assert sent.value.url.endswith("v1/sketch?type=skirt&fit=true")
+    settle(page)
+    assert page.get_attribute("#status", "data-kind") == "ok", page.text_content("#status")
+    assert page.evaluate("() => window.__garment.state.inferred.framing") == "fit"
+    assert "scaled to fill" in page.text_content("#normalised-caption")
+    page.uncheck("#fit-drawing")
+    page.click("#clear")
+    assert page.evaluate(DARK_PIXELS)[1] > 0  # the mannequin is back

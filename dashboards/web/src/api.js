@@ -94,11 +94,14 @@ export const api = {
   types: () => request("GET", "v1/types"),
   ready: () => request("GET", "readyz"),
   body: (betas, signal) => request("POST", "v1/body", { json: { betas }, signal }),
-  /** image: a Blob or File, sent as multipart field "image". */
-  sketch: (type, image, signal) => {
+  /** The body's frontal outline in the sketch window (the canvas's mannequin), as `type`'s model frames sketches. */
+  silhouette: (betas, type, signal) =>
+    request("GET", "v1/body/silhouette", { query: { betas: betas.map((b) => Number(b).toFixed(6)).join(","), type }, signal }),
+  /** image: a Blob or File, sent as multipart field "image"; fit: frame a scale-free drawing into the window. */
+  sketch: (type, image, { fit = false, signal } = {}) => {
     const form = new FormData();
     form.append("image", image, image.name || "sketch.png");
-    return request("POST", "v1/sketch", { query: { type }, form, signal });
+    return request("POST", "v1/sketch", { query: { type, fit: fit ? "true" : null }, form, signal });
   },
   drape: (design, signal) => request("POST", "v1/drape", { json: design, signal }),
   drapeGlb: (design) => request("POST", "v1/drape", { json: design, query: { format: "glb" }, as: "blob" }),

@@ -39,6 +39,7 @@ window.addEventListener("unhandledrejection", (e) => reportError(e.reason, "Page
 
 let meshVersion = 0;
 let bodyVersion = 0;
+let mannequinVersion = 0;
 window.__garment = {
   state,
   errors,
@@ -47,6 +48,10 @@ window.__garment = {
   },
   get bodyVersion() {
     return bodyVersion;
+  },
+  /** Bumped whenever the canvas shows a new mannequin (body silhouette). */
+  get mannequinVersion() {
+    return mannequinVersion;
   },
   /** Requests in flight or queued; 0 when the page is settled. */
   get inflight() {
@@ -130,6 +135,21 @@ const bodyChannel = latestOnly(
   { delayMs: 15 },
 );
 
+let mannequinApplied = 0;
+
+const mannequinChannel = latestOnly(
+  async ({ betas, type, n }) => {
+    const r = await api.silhouette(betas, type);
+    if (n < mannequinApplied) return;
+    mannequinApplied = n;
+    state.mannequin = r;
+    pad.setMannequin(r);
+    mannequinVersion++;
+  },
+  (err) => reportError(err, "Mannequin"),
+  { delayMs: 15 },
+);
+
 const patternChannel = latestOnly(
   async (gen) => {
     if (gen !== state.generation) return; // the design moved on; a newer request follows
@@ -145,6 +165,12 @@ const patternChannel = latestOnly(
 function requestBody() {
   bodyRequest++;
   bodyChannel({ betas: [...state.betas], n: bodyRequest });
+  requestMannequin();
+}
+
+function requestMannequin() {
+  bodyRequest++;
+  mannequinChannel({ betas: [...state.betas], type: state.type, n: bodyRequest });
 }
 
 function changed({ body = false } = {}) {
@@ -192,6 +218,7 @@ function selectType(type) {
   $("retarget-results").replaceChildren();
   setModelVersion(state.schema.types[type]?.model_version ?? null);
   changed();
+  requestMannequin(); // the type's model may frame sketches in its own window
 }
 
 // ---------------------------------------------------------------- pattern view
@@ -231,13 +258,16 @@ async function infer() {
   setStatus(`Reading the sketch as a ${state.type}…`, "busy");
   try {
     const image = await pad.sketchBlob();
-    const r = await api.sketch(state.type, image);
+    const r = await api.sketch(state.type, image, { fit: $("fit-drawing").checked });
     state.inferred = r;
     const img = $("normalised-sketch");
     if (r.sketch_png_base64) {
       img.src = `data:image/png;base64,${r.sketch_png_base64}`;
       img.hidden = false;
-      $("normalised-caption").textContent = "What the model reads: your sketch, cropped, centred and redrawn at 224 px.";
+      $("normalised-caption").textContent =
+        r.framing === "fit"
+          ? "What the model reads: your sketch, scaled to fill the window and redrawn at 224 px."
+          : "What the model reads: your sketch at the canvas's scale (the mannequin's window), redrawn at 224 px.";
     }
     state.params = { ...defaults(state.schema.types[state.type]?.params), ...(r.params || {}) };
     if (r.material) state.material = { ...state.material, ...r.material };
@@ -246,6 +276,7 @@ async function infer() {
     sliders.setValues("garment", state.params);
     sliders.setValues("material", state.material);
     sliders.setValues("body", state.betas);
+    markNotRead();
     state.generation++;
     const gen = state.generation;
     if (r.mesh) {
@@ -257,12 +288,25 @@ async function infer() {
     }
     if (r.model_version != null) setModelVersion(r.model_version);
     if (betasChanged || !state.body) requestBody();
-    setStatus(`Inferred a ${r.type || state.type} from the sketch: pattern, material and body set; drag the sliders to refine.`, "ok");
+    setStatus(
+      `Inferred a ${r.type || state.type} from the sketch: the pattern; body shape and material are set too but not read from a front sketch (see their marks). Drag the sliders to refine.`,
+      "ok",
+    );
   } catch (err) {
     reportError(err, "Infer");
   } finally {
     btn.disabled = false;
   }
+}
+
+/** Body shape and material come back with every sketch answer, but a front line drawing does
+ * not show them: say so next to their sliders until the designer sets them. */
+function markNotRead() {
+  const why =
+    "A front sketch does not show this: the values came back with the sketch's answer, " +
+    "but they are only about as accurate as the training set's mean. Set them yourself.";
+  sliders.mark("body", "not read from the sketch", `Body shape: ${why}`);
+  sliders.mark("material", "not read from the sketch", `Material (stretch, bending, shear): ${why}`);
 }
 
 // ---------------------------------------------------------------- retarget
@@ -537,6 +581,7 @@ function wire() {
   $("type").addEventListener("change", (e) => selectType(e.target.value));
   $("undo").addEventListener("click", () => pad.undo());
   $("clear").addEventListener("click", () => pad.clear());
+  $("fit-drawing").addEventListener("change", (e) => pad.setMannequinVisible(!e.target.checked));
   $("infer").addEventListener("click", infer);
   $("sketch-file").addEventListener("change", async (e) => {
     const file = e.target.files && e.target.files[0];

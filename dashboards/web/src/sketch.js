@@ -1,7 +1,16 @@
 // The sketch panel: a white canvas drawn with pointer events (mouse, pen, touch),
 // undo and clear, or an uploaded PNG/JPEG. `sketchBlob()` gives what "Infer" sends.
+//
+// Under the strokes the canvas shows the mannequin: the current body's frontal silhouette
+// (GET v1/body/silhouette) at exactly the scale and position at which the service reads a
+// drawing (the canvas's longer side spans the sketch window, centred), so a stroke over the
+// mannequin's hip lands where a rendered sketch of a garment at that hip would. The
+// mannequin is only shown: what "Infer" sends is drawn without it.
 
 const STROKE_CSS_PX = 3;
+/** The mannequin's fill and outline: light grey, well above the service's ink threshold. */
+export const MANNEQUIN_FILL = "#ececec";
+export const MANNEQUIN_LINE = "#d2d2d2";
 
 export class SketchPad {
   /** canvas: the #sketch-canvas element; onChange(): called after each stroke / clear / undo / upload. */
@@ -11,6 +20,8 @@ export class SketchPad {
     this.strokes = []; // [{points: [[x, y, pressure]], width}]
     this.current = null;
     this.upload = null; // {file, image|null}: the uploaded file, sent as is
+    this.mannequin = null; // {size, polygons: [[[col, row]]]} in sketch-image pixels, or null
+    this.showMannequin = true;
     this.onChange = onChange;
     this.redraw();
 
@@ -106,18 +117,62 @@ export class SketchPad {
     return image !== null;
   }
 
+  /** The body's silhouette from GET v1/body/silhouette ({size, polygons}), or null for none. */
+  setMannequin(silhouette) {
+    this.mannequin = silhouette && Array.isArray(silhouette.polygons) ? silhouette : null;
+    this.redraw();
+  }
+
+  setMannequinVisible(on) {
+    this.showMannequin = !!on;
+    this.redraw();
+  }
+
   redraw() {
-    const { ctx, canvas } = this;
+    this.paint(this.ctx, this.showMannequin);
+  }
+
+  /** Sketch-image pixels -> canvas pixels: the canvas's longer side spans the window, centred
+   * (the inverse of what the service does with an uploaded canvas). */
+  toCanvas(size) {
+    const { width: w, height: h } = this.canvas;
+    const k = Math.max(w, h) / size;
+    return [k, (w - k * size) / 2, (h - k * size) / 2];
+  }
+
+  paintMannequin(ctx) {
+    const m = this.mannequin;
+    if (!m || !m.polygons.length) return;
+    const [k, ox, oy] = this.toCanvas(m.size || 224);
+    ctx.beginPath();
+    for (const poly of m.polygons) {
+      poly.forEach(([c, r], i) => (i ? ctx.lineTo(ox + k * c, oy + k * r) : ctx.moveTo(ox + k * c, oy + k * r)));
+      ctx.closePath();
+    }
+    ctx.fillStyle = MANNEQUIN_FILL;
+    ctx.fill("evenodd");
+    ctx.strokeStyle = MANNEQUIN_LINE;
+    ctx.lineWidth = 1.5;
+    ctx.stroke();
+  }
+
+  /** White, the mannequin (when asked), the upload, the strokes: onto any 2D context of the canvas's size. */
+  paint(ctx, withMannequin) {
+    const { canvas } = this;
     ctx.save();
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.fillStyle = "#ffffff";
     ctx.fillRect(0, 0, canvas.width, canvas.height);
+    if (withMannequin) this.paintMannequin(ctx);
     if (this.upload?.image) {
       const im = this.upload.image;
       const k = Math.min(canvas.width / im.width, canvas.height / im.height);
       const w = im.width * k;
       const h = im.height * k;
+      // multiplied onto the page, so the mannequin shows through the scan's white paper
+      ctx.globalCompositeOperation = "multiply";
       ctx.drawImage(im, (canvas.width - w) / 2, (canvas.height - h) / 2, w, h);
+      ctx.globalCompositeOperation = "source-over";
     }
     ctx.strokeStyle = "#000000";
     ctx.lineCap = "round";
@@ -146,8 +201,13 @@ export class SketchPad {
   /** What "Infer" sends: the uploaded file untouched, else the canvas as PNG. */
   sketchBlob() {
     if (this.upload && !this.upload.baked && this.strokes.length === 0) return Promise.resolve(this.upload.file);
+    // the drawing alone, without the mannequin, on a canvas of the same size
+    const out = document.createElement("canvas");
+    out.width = this.canvas.width;
+    out.height = this.canvas.height;
+    this.paint(out.getContext("2d"), false);
     return new Promise((resolve, reject) =>
-      this.canvas.toBlob((b) => (b ? resolve(new File([b], "sketch.png", { type: "image/png" })) : reject(new Error("The canvas could not be encoded as PNG."))), "image/png"),
+      out.toBlob((b) => (b ? resolve(new File([b], "sketch.png", { type: "image/png" })) : reject(new Error("The canvas could not be encoded as PNG."))), "image/png"),
     );
   }
 }

@@ -56,12 +56,18 @@ export class Sliders {
     reset.title = `Set every ${title} slider to its default`;
     reset.addEventListener("click", (e) => {
       e.preventDefault();
+      this.unmark(group);
       for (const s of specs) {
         this.setValue(group, s.name, s.default);
         this.onInput(group, s.name, s.default, true);
       }
     });
-    sum.appendChild(reset);
+    const mark = document.createElement("span");
+    mark.className = "not-read";
+    mark.id = `not-read-${group}`;
+    mark.dataset.testid = `not-read-${group}`;
+    mark.hidden = true;
+    sum.append(mark, reset);
     det.appendChild(sum);
     for (const s of specs) det.appendChild(this.row(group, s));
     this.container.appendChild(det);
@@ -98,11 +104,26 @@ export class Sliders {
     this.inputs.set(`${group}/${spec.name}`, entry);
     this.setValue(group, spec.name, spec.default);
     input.addEventListener("input", () => {
+      this.unmark(group); // the designer's own value now
       const v = this.valueOf(entry);
       output.textContent = fmt(v);
       this.onInput(group, spec.name, v, false);
     });
     return row;
+  }
+
+  /** Label a group's values as not read from the sketch (text on the badge, tooltip on hover). */
+  mark(group, text, tooltip) {
+    const el = this.container.querySelector(`#not-read-${group}`);
+    if (!el) return;
+    el.textContent = text;
+    el.title = tooltip;
+    el.hidden = false;
+  }
+
+  unmark(group) {
+    const el = this.container.querySelector(`#not-read-${group}`);
+    if (el) el.hidden = true;
   }
 
   valueOf(entry) {

@@ -20,6 +20,8 @@ export const state = {
   view: "predicted",
   /** Body mesh {vertices, faces} for state.betas. */
   body: null,
+  /** GET /v1/body/silhouette answer for state.betas: the canvas's mannequin {size, px_per_m, polygons}. */
+  mannequin: null,
   /** POST /v1/pattern answer {svg, dxf, generation}. */
   pattern: null,
   /** Last /v1/sketch answer's normalised sketch (data: URL) and inferred values. */
