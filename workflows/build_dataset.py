@@ -345,12 +345,7 @@ def _run_build(config: BuildConfig, url: str, lease, *, address: str | None, tty
     import ray
 
     version = code_version()
-    try:
-        existing = S.open_root(url, "r", config.storage_options)
-    except GarmentError:  # no store yet (prepare creates it) or one prepare refuses itself
-        existing = None
-    if existing is not None and dict(existing.attrs):
-        S.refuse_if_resketching(existing, url)  # a half-resketched type mixes framings: finish it first
+    S.refuse_if_resketching_at(url, config.storage_options)  # a half-resketched type mixes framings
     before = S.prepare(config, url, version, config.storage_options)
     root = S.open_root(url, "r+", config.storage_options)
     todo, already = [], 0

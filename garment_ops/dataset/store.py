@@ -264,6 +264,16 @@ def refuse_if_resketching(root, url: str) -> None:
         check_complete(identity_of_store(dict(root[t].attrs)), url, f"its {t} sketches")
 
 
+def refuse_if_resketching_at(url: str, storage_options: dict | None = None) -> None:
+    """:func:`refuse_if_resketching` for the store at ``url``, when there is one."""
+    try:
+        root = open_root(url, "r", storage_options)
+    except GarmentError:  # no store yet (prepare creates it) or one prepare refuses itself
+        return
+    if dict(root.attrs):
+        refuse_if_resketching(root, url)
+
+
 def _create_arrays(grp, n: int, attrs: dict, config) -> None:
     for name, (shape, chunks, dtype, fill) in array_specs(n, attrs, config).items():
         grp.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=fill)
