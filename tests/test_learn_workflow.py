@@ -57,7 +57,7 @@ def test_garment_train_logs_registers_and_the_model_comes_back_the_same(learn_st
     cfg = write_config(tmp_path / "t.json", learn_store, tmp_path)
     r = run(["train", "--config", str(cfg), "--json"], rtmp)
     assert r.returncode == 0, (r.stdout + r.stderr)[-4000:]
-    rep = json.loads(r.stdout[r.stdout.index("{"):])
+    rep = json.loads(r.stdout)  # --json: stdout is the JSON alone
     t = rep["types"]["skirt"]
     assert t["epochs_run"] == 4 and t["registered"] == {"name": "garment-skirt", "version": "1"}
     console = r.stdout + r.stderr
@@ -150,7 +150,7 @@ def test_a_killed_training_run_resumes_from_its_last_checkpoint(learn_store, tmp
     assert "Checkpoint successfully created" in out and "Reporting training result" in out
     resumed_at = int(out.split("resumed after epoch ")[1].split()[0])
     assert 10 <= resumed_at < 150 and resumed_at % 10 == 0  # at a checkpoint, not at the start
-    rep = json.loads(r.stdout[r.stdout.index("{"):])
+    rep = json.loads(r.stdout)  # --json: stdout is the JSON alone
     assert rep["types"]["skirt"]["resumed"] and rep["types"]["skirt"]["epochs_run"] == 150
     assert (folders[0] / "garment_done.json").exists()
     assert [p for p in runs.iterdir() if p.is_dir()] == folders  # the same run folder, continued

@@ -385,7 +385,7 @@ def _train_type(cfg, t, idx, prep, uri, exp_id, storage, fresh, TorchTrainer, Sc
     _write_json(storage, name, STATE, {"mlflow_run_id": run_id, "mlflow_uri": uri, "garment_type": t})
     print(f"train {t}: {len(idx.train)} training / {len(idx.val)} validation / {len(idx.test)} test drapes, "
           f"PCA k={prep.pca.k} keeps {100 * prep.pca.explained:.3f} % of the variance; Ray Train run {name} "
-          f"{'(resuming)' if resumed else ''} in {storage}", flush=True)
+          f"{'(resuming)' if resumed else ''} in {storage}", file=sys.stderr, flush=True)
 
     trainer = TorchTrainer(
         train_loop_per_worker,
@@ -416,7 +416,8 @@ def _train_type(cfg, t, idx, prep, uri, exp_id, storage, fresh, TorchTrainer, Sc
     if uri:
         _log_results(uri, run_id, model, rep, history, fitinfo, test, base_l, out_dir, cfg)
         print(f"train {t}: logged to MLflow run {run_id}" + (f"; registered {rep.registered['name']} version "
-              f"{rep.registered['version']} with alias candidate" if rep.registered.get("version") else ""), flush=True)
+              f"{rep.registered['version']} with alias candidate" if rep.registered.get("version") else ""),
+              file=sys.stderr, flush=True)
     _write_json(storage, name, DONE, {"finished_at": time.time(), "registered": rep.registered})
     return rep
 
