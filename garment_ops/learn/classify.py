@@ -206,14 +206,17 @@ def fit_classifier(sketches: Mapping[str, np.ndarray], identity: Mapping, config
         f_of = {d: i % cfg.folds for i, d in enumerate(order)}
         rows = np.flatnonzero(y == c)
         fold[rows] = [f_of[d] for d in g[rows]]
-    cv = {}
-    for lam in cfg.penalties:
-        right = 0
-        for f in range(cfg.folds):
-            tr, te = fold != f, fold == f
-            w, b = _fit_softmax(z[tr], y[tr], len(classes), lam, cfg.max_iter)
-            right += int(((z[te] @ w + b).argmax(1) == y[te]).sum())
-        cv[float(lam)] = right / len(y)
+    # each fold walks the penalties from the largest down, each fit starting from the last
+    # one's weights (a small penalty alone takes L-BFGS many more steps on separable data)
+    right = {float(lam): 0 for lam in cfg.penalties}
+    for f in range(cfg.folds):
+        tr, te = fold != f, fold == f
+        theta = None
+        for lam in sorted(right, reverse=True):
+            w, b = _fit_softmax(z[tr], y[tr], len(classes), lam, cfg.max_iter, theta)
+            theta = np.concatenate([w.ravel(), b])
+            right[lam] += int(((z[te] @ w + b).argmax(1) == y[te]).sum())
+    cv = {lam: right[lam] / len(y) for lam in cfg.penalties}
     best = max(cv.items(), key=lambda kv: (kv[1], kv[0]))[0]
     w, b = _fit_softmax(z, y, len(classes), best, cfg.max_iter)
     train_acc = float(((z @ w + b).argmax(1) == y).mean())
@@ -225,7 +228,10 @@ def fit_classifier(sketches: Mapping[str, np.ndarray], identity: Mapping, config
 
 
 def _pca_basis(xc: np.ndarray, k: int, rng: np.random.Generator, power: int = 3) -> np.ndarray:
-    """(k, d) leading right singular vectors of centred ``xc`` (randomised range finder)."""
+    """(k, d) leading right singular vectors of centred ``xc`` (a randomised range finder;
+    an exact SVD when there are few rows)."""
+    if len(xc) <= 2 * (k + 10):
+        return np.linalg.svd(xc.astype(np.float64), full_matrices=False)[2][:k].astype(xc.dtype)
     q = np.linalg.qr(xc @ rng.standard_normal((xc.shape[1], k + 10)).astype(xc.dtype))[0]
     for _ in range(power):
         q = np.linalg.qr(xc @ (xc.T @ q))[0]
@@ -238,8 +244,10 @@ def _softmax(logits: np.ndarray) -> np.ndarray:
     return e / e.sum(1, keepdims=True)
 
 
-def _fit_softmax(z: np.ndarray, y: np.ndarray, n_classes: int, lam: float, max_iter: int) -> tuple[np.ndarray, np.ndarray]:
-    """Multinomial logistic regression: mean cross-entropy + lam/2 |W|^2 (bias free), L-BFGS."""
+def _fit_softmax(z: np.ndarray, y: np.ndarray, n_classes: int, lam: float, max_iter: int,
+                 theta0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Multinomial logistic regression: mean cross-entropy + lam/2 |W|^2 (bias free), L-BFGS
+    from ``theta0`` (W then b, flattened; None: zeros)."""
     from scipy.optimize import minimize
 
     n, k = z.shape
@@ -255,7 +263,8 @@ def _fit_softmax(z: np.ndarray, y: np.ndarray, n_classes: int, lam: float, max_i
         d = (p - onehot) / n
         return val, np.concatenate([(z.T @ d + lam * w).ravel(), d.sum(0)])
 
-    res = minimize(loss, np.zeros(k * n_classes + n_classes), jac=True, method="L-BFGS-B",
+    x0 = np.zeros(k * n_classes + n_classes) if theta0 is None else np.asarray(theta0, np.float64)
+    res = minimize(loss, x0, jac=True, method="L-BFGS-B",
                    options={"maxiter": int(max_iter)})
     theta = res.x
     return theta[: k * n_classes].reshape(k, n_classes), theta[k * n_classes:]
