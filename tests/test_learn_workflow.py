@@ -110,7 +110,7 @@ def test_garment_train_logs_registers_and_the_model_comes_back_the_same(learn_st
     for part in ("sketch", "params"):
         assert set(row[part]) >= {"mesh_pca_pct", "mesh_vert_pct", "body_betas_pct", "body_vert_pct",
                                   "garment_params_pct", "mesh_vert_mm"}
-    assert set(row["baselines"]) == {"nearest_neighbour", "direct_s2m"}
+    assert set(row["baselines"]) >= {"nearest_neighbour", "direct_s2m"}
     assert row["sketch"] == pytest.approx(ev["sketch"])
     txt = run(["evaluate", "--store", learn_store, "--model", t["model_dir"]], rtmp)
     assert txt.returncode == 0 and "Table 1 (test split)" in txt.stdout and "nearest neighbour" in txt.stdout

@@ -434,7 +434,7 @@ def _log_results(uri, run_id, model, rep: TypeReport, history, fitinfo, test, ba
             for k, v in rep.evaluation.get(part, {}).items():
                 flat[f"test.{part}.{k}"] = v
         for b, rows in rep.evaluation.get("baselines", {}).items():
-            for k, v in rows["sketch"].items():
+            for k, v in rows.get("sketch", {}).items():  # ridge_params answers from parameters only
                 flat[f"test.baseline.{b}.{k}"] = v
         flat.update({"train_seconds": rep.train_seconds, "epochs_run": rep.epochs_run, "best_epoch": rep.best_epoch,
                      "train_samples_per_s": rep.samples_per_s, **{k: v for k, v in fitinfo.get("style", {}).items()}})
