@@ -67,6 +67,12 @@ def test_garment_train_logs_registers_and_the_model_comes_back_the_same(learn_st
     assert "Checkpoint successfully created" not in console and "Reporting training result" not in console
     ev = t["evaluation"]
     assert ev["n"] > 0 and set(ev["sketch"]) >= {"mesh_vert_pct", "garment_params_pct", "body_betas_pct"}
+    # the type classifier, on every type of the store (not only the trained one), beside the model
+    tc = rep["type_classifier"]
+    assert tc["classes"] == ["kimono", "skirt"] and tc["registered"] == {"name": "garment-type-classifier", "version": "1"}
+    assert tc["test"]["n"] > 0 and tc["test"]["accuracy"] >= 0.9
+    assert (Path(t["model_dir"]).parent / "type_classifier" / "classifier.npz").exists()
+    assert "type classifier:" in console
 
     uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
     client = mlflow.tracking.MlflowClient(uri, registry_uri=uri)
@@ -112,8 +118,12 @@ def test_garment_train_logs_registers_and_the_model_comes_back_the_same(learn_st
                                   "garment_params_pct", "mesh_vert_mm"}
     assert set(row["baselines"]) >= {"nearest_neighbour", "direct_s2m"}
     assert row["sketch"] == pytest.approx(ev["sketch"])
+    assert table["type_classifier"]["accuracy"] == pytest.approx(tc["test"]["accuracy"])
+    assert table["type_classifier"]["n"] == tc["test"]["n"] and set(table["type_classifier"]["confusion"]) == {"kimono", "skirt"}
+    assert str(client.get_model_version_by_alias("garment-type-classifier", "candidate").version) == "1"
     txt = run(["evaluate", "--store", learn_store, "--model", t["model_dir"]], rtmp)
     assert txt.returncode == 0 and "Table 1 (test split)" in txt.stdout and "nearest neighbour" in txt.stdout
+    assert "type classifier (" in txt.stdout and "% of" in txt.stdout
 
 
 def test_a_killed_training_run_resumes_from_its_last_checkpoint(learn_store, tmp_path, rtmp):

@@ -4,7 +4,10 @@ The paper's Table 1 for each garment type (from a sketch and from parameters, wi
 nearest-neighbour and direct S -> M baselines), on any store of the same type and
 resolution; optionally a simulation check (``--simulate N``: drape N inferred designs
 with Newton and compare). Models come from the MLflow registry (``--alias``) or a
-model folder written by training (``--model DIR``)."""
+model folder written by training (``--model DIR``). Where a type classifier comes with
+them (``garment-type-classifier`` of the same alias, or ``DIR/type_classifier``), its
+accuracy on the same split of every type of the store is the top-level key
+``type_classifier``."""
 
 from __future__ import annotations
 
@@ -76,6 +79,31 @@ def run_evaluate(store: str, models: dict, split: str = "test", simulate: int = 
     return results
 
 
+def evaluate_classifier(store: str, loaded, split: str = "test", storage_options: dict | None = None) -> dict:
+    """{accuracy, n, accuracy_augmented, n_augmented, confusion, classes, source} of a loaded
+    type classifier ((clf, version, source) of :func:`workflows.type_classifier.load`) on
+    ``split`` of every type of the store (train: the whole train split)."""
+    from garment_ops.dataset.store import normalise_url
+    from garment_ops.learn.classify import accuracy_report, read_training_sketches
+
+    clf, version, source = loaded
+    url = normalise_url(store)
+    sketches, ident = read_training_sketches(url, part="train+val" if split == "train" else split,
+                                             storage_options=storage_options)
+    if not sketches:
+        raise GarmentError(f"the {split} split of {url} has no ok samples for the type classifier")
+    return {**accuracy_report(clf, sketches, ident), "version": version, "source": source}
+
+
+def format_classifier(r: dict) -> str:
+    """One line: accuracy, counts and the confusions."""
+    wrong = [f"{t}->{p} {n}" for t, row in r["confusion"].items() for p, n in row.items() if p != t and n]
+    aug = (f", augmented {100 * r['accuracy_augmented']:.1f} % of {r['n_augmented']}"
+           if r.get("accuracy_augmented") is not None else "")
+    return (f"type classifier ({r['source']}): {100 * r['accuracy']:.1f} % of {r['n']} sketches{aug}; "
+            f"confused: {', '.join(wrong) or 'none'}")
+
+
 def add_eval_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--store", required=True, metavar="URL", help="a dataset store of the same types and resolution")
     p.add_argument("--mlflow-uri", metavar="URI", help="the MLflow registry to take models from")
@@ -100,17 +128,26 @@ def evaluate_from_args(args: argparse.Namespace) -> int:
     models = load_models(mlflow_uri=uri, alias=args.alias, model_dir=args.model, types=types)
     quiet = (lambda *_: None) if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
     res = run_evaluate(args.store, models, args.split, args.simulate, log=quiet)
+    from .type_classifier import load as load_classifier
+
+    clf = load_classifier(mlflow_uri=uri, alias=args.alias, model_dir=args.model)
+    if clf is not None:
+        res["type_classifier"] = evaluate_classifier(args.store, clf, args.split)
     if args.json:
         print(dumps(res))
         return 0
     print(format_table(res, args.split))
     for t, r in res.items():
+        if t == "type_classifier":
+            continue
         print(f"{t}: model {r['source']}; PCA reconstruction floor {r['pca_reconstruction_mm']:.1f} mm")
         sim = r.get("simulation")
         if sim:
             print(f"{t}: simulated {sim['n']} inferred designs ({sim['ok']} ok): predicted mesh "
                   f"{_mm(sim['mean_pred_vs_sim_mm'])} from its own drape, that drape {_mm(sim['mean_sim_vs_truth_mm'])} "
                   f"from the sample's drape")
+    if "type_classifier" in res:
+        print(format_classifier(res["type_classifier"]))
     return 0
 
 

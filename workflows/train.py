@@ -13,7 +13,11 @@ Runs embedded (no address: a local Ray with enough CPUs for the workers) and und
    stopped and submitted again resumes from its last checkpoint (same run folder);
 3. the driver evaluates the final model on the test split (Table 1 and both baselines),
    logs the evaluation, plots and the model (pyfunc with a signature), registers it as
-   ``garment-<type>`` and gives the new version the alias ``candidate``.
+   ``garment-<type>`` and gives the new version the alias ``candidate``;
+4. when the store holds two garment types or more, the driver fits the type classifier on
+   every type's training sketches (seconds; :mod:`workflows.type_classifier`), logs it in
+   its own run and registers it as ``garment-type-classifier@candidate`` (and saves it as
+   ``type_classifier/`` beside each ``model/`` folder).
 """
 
 from __future__ import annotations
@@ -214,10 +218,12 @@ class TrainReport:
     mlflow_uri: str | None
     types: dict = field(default_factory=dict)
     wall_s: float = 0.0
+    type_classifier: dict | None = None
+    """What :func:`workflows.type_classifier.train_classifier` returned (None: not trained)."""
 
     def to_dict(self) -> dict:
         return {"store": self.store, "mlflow_uri": self.mlflow_uri, "wall_s": self.wall_s,
-                "types": {t: r.__dict__ for t, r in self.types.items()}}
+                "types": {t: r.__dict__ for t, r in self.types.items()}, "type_classifier": self.type_classifier}
 
 
 def _init_ray(address: str | None, workers: int) -> bool:
@@ -342,6 +348,13 @@ def run_train(cfg: TrainConfig, *, address: str | None = None, fresh: bool = Fal
             report.types[t] = _train_type(cfg, t, idx, prepare_type(idx, cfg), uri, exp_id, storage, fresh,
                                           TorchTrainer, ScalingConfig, RunConfig, FailureConfig, CheckpointConfig,
                                           LoggingConfig(log_level="INFO" if verbose else "WARNING"))
+        from .type_classifier import train_classifier
+
+        # beside the model folders too, so that --model DIR (evaluate, serve) finds it
+        beside = [Path(r.model_dir).parent for r in report.types.values() if r.model_dir]
+        report.type_classifier = train_classifier(url, seed=cfg.seed, storage_options=cfg.storage_options, uri=uri,
+                                                  experiment_id=exp_id, register=cfg.register, beside=beside,
+                                                  log=lambda line: print(line, flush=True))
     finally:
         if started:
             import ray
@@ -501,6 +514,10 @@ def train_from_args(args: argparse.Namespace) -> int:
         print(f"{t}: {r.epochs_run} epochs (best {r.best_epoch}), {r.train_seconds:.0f} s on Ray Train, "
               f"{r.samples_per_s:.0f} training samples/s" + (", resumed" if r.resumed else ""))
     print(format_table({t: r.evaluation for t, r in report.types.items()}))
+    tc = report.type_classifier
+    if tc and tc.get("test", {}).get("n"):
+        print(f"type classifier: {100 * tc['test']['accuracy']:.1f} % of {tc['test']['n']} test sketches "
+              f"({', '.join(tc['classes'])})")
     if report.mlflow_uri:
         print(f"MLflow: mlflow ui --backend-store-uri {report.mlflow_uri} --host 127.0.0.1")
     return 0
