@@ -192,6 +192,10 @@ def test_retraining_promotes_only_a_better_model(learn_store, tmp_path, rtmp):
     assert tags3["retrain_decision"].startswith("kept out: test mesh_vert_pct")
     tags1 = client.get_model_version("garment-skirt", first["version"]).tags
     assert tags1["replaced_by"] == second["version"] and "production_until" in tags1
+    # the type classifier is retrained each time (the same store and seed: the same one) and moves
+    # to production unless less accurate on the test sketches than the one there
+    tc = client.get_model_version_by_alias("garment-type-classifier", "production")
+    assert str(tc.version) == "3" and tc.tags["production_reason"].startswith("test accuracy 100.00 % >= production's")
     # rollback: move the alias back by hand
     r = run(["--mlflow-uri", uri, "--promote", f"skirt={first['version']}"], rtmp, module="workflows.retrain")
     assert r.returncode == 0, r.stderr

@@ -122,7 +122,41 @@ def run_retrain(cfg, *, grow: int = 0, build_config: str | None = None, address:
         log(f"retrain {t}: version {version} {'promoted to production' if promote else 'not promoted'}: {why}")
         out[t] = {"version": str(version), "promoted": promote, "reason": why, "candidate_error": cand,
                   "production_error": prod_err, "previous_production": prod_version}
+    tc = report.type_classifier or {}
+    if tc.get("registered", {}).get("version"):
+        out["type-classifier"] = promote_classifier(uri, tc, url, cfg.storage_options, log)
     return out
+
+
+def promote_classifier(uri: str, trained: dict, url: str, storage_options, log=print) -> dict:
+    """Move ``garment-type-classifier@production`` to the new version unless the current
+    one is more accurate on the same test sketches (the models' rule, on accuracy)."""
+    from .evaluate import evaluate_classifier
+    from .type_classifier import KEY, NAME, load_version, registered_version
+
+    version = trained["registered"]["version"]
+    cand = (trained.get("test") or {}).get("accuracy")
+    prod_version = registered_version(uri, "production")
+    prod_acc = None
+    unreadable = None
+    if prod_version is not None and prod_version != version and cand is not None:
+        try:
+            prod_acc = evaluate_classifier(url, (load_version(uri, prod_version), prod_version, ""), "test",
+                                           storage_options)["accuracy"]
+        except GarmentError as exc:  # e.g. production learned from sketches of another framing
+            unreadable = str(exc).splitlines()[0][:300]
+    if prod_acc is None:
+        promote, why = True, ("no production type classifier yet" if prod_version is None
+                              else f"production cannot be judged on these sketches: {unreadable}" if unreadable
+                              else "no test sketches to compare on")
+    else:
+        promote = cand >= prod_acc
+        why = f"test accuracy {100 * cand:.2f} % {'>=' if promote else '<'} production's {100 * prod_acc:.2f} %"
+    if promote:
+        set_production(uri, KEY, version, why)
+    log(f"retrain {NAME}: version {version} {'promoted to production' if promote else 'not promoted'}: {why}")
+    return {"version": version, "promoted": promote, "reason": why, "candidate_accuracy": cand,
+            "production_accuracy": prod_acc, "previous_production": prod_version}
 
 
 def main(argv=None) -> int:

@@ -50,6 +50,20 @@ def _production(uri: str, types) -> dict:
     return out
 
 
+def _promote_classifier(uri: str, tc: dict | None, store: str) -> None:
+    """The type classifier trained with the models goes to production with them."""
+    from workflows.retrain import set_production
+    from workflows.type_classifier import KEY, NAME
+
+    version = ((tc or {}).get("registered") or {}).get("version")
+    if not version:
+        return
+    set_production(uri, KEY, version, "garment studio: trained on " + store)
+    acc = (tc.get("test") or {}).get("accuracy")
+    print(f"  {NAME} version {version} -> production"
+          + (f" (test accuracy {100 * acc:.1f} %)" if acc is not None else ""), flush=True)
+
+
 def studio_from_args(args: argparse.Namespace) -> int:
     from garment_ops.dataset.config import load_config as load_build
     from garment_ops.learn.config import load_config as load_train
@@ -90,8 +104,16 @@ def studio_from_args(args: argparse.Namespace) -> int:
                 err = ev.get("mesh_vert_pct")
                 print(f"  {t}: garment-{t} version {reg['version']} -> production"
                       + (f" (test sketch->mesh {err:.2f} %)" if isinstance(err, (int, float)) else ""), flush=True)
+        _promote_classifier(uri, tr.type_classifier, store)
     else:
         print(f"studio 2/4, 3/4: production models exist ({json.dumps(prod)}); --retrain trains again", flush=True)
+        from workflows.type_classifier import registered_version, train_classifier
+
+        if registered_version(uri, "production") is None:  # a registry from before the classifier: seconds
+            exp_id = T.setup(uri, train.mlflow_experiment)
+            _promote_classifier(uri, train_classifier(store, seed=train.seed, storage_options=train.storage_options,
+                                                      uri=uri, experiment_id=exp_id,
+                                                      log=lambda line: print(line, flush=True)), store)
     print(f"studio: data and models ready in {time.monotonic() - t0:.0f} s; MLflow UI: "
           f"mlflow ui --backend-store-uri {uri} --host 127.0.0.1", flush=True)
     if args.no_serve:
