@@ -204,8 +204,9 @@ def register_models(uri: str, dirs: dict) -> dict:
 
 @pytest.fixture(scope="session")
 def serve_registry(learn_store, tmp_path_factory):
-    """An MLflow store with small skirt and kimono models registered, both @production.
-    Yields {"uri", "dirs": {type: model dir}, "versions": {type: version}, "root"}."""
+    """An MLflow store with small skirt and kimono models and the type classifier registered,
+    all @production. Yields {"uri", "dirs": {type: model dir}, "versions": {type: version},
+    "root", "store", "classifier": what train_classifier returned}."""
     pytest.importorskip("torch")
     pytest.importorskip("mlflow")
     from workflows.retrain import set_production
@@ -217,7 +218,13 @@ def serve_registry(learn_store, tmp_path_factory):
     versions = register_models(uri, dirs)
     for t, v in versions.items():
         set_production(uri, t, v, "serve tests")
-    return {"uri": uri, "dirs": dirs, "versions": versions, "root": root, "store": learn_store}
+    # the type classifier of the same store, registered the way garment train does (seconds)
+    from workflows.type_classifier import KEY, train_classifier
+
+    tc = train_classifier(learn_store, uri=uri, log=lambda *_: None)
+    set_production(uri, KEY, tc["registered"]["version"], "serve tests")
+    return {"uri": uri, "dirs": dirs, "versions": versions, "root": root, "store": learn_store,
+            "classifier": tc}
 
 
 def start_service(uri: str, *, extra: tuple = (), timeout: float = 240.0):

@@ -296,6 +296,30 @@ def test_sketch_bad_uploads(service, png, case):
         assert time.monotonic() - t0 < 30  # refused from its header, nothing decoded (a loose bound)
 
 
+def test_sketch_without_type_reads_it_from_the_sketch(service, png):
+    url = service["url"]
+    ready = call(url, "readyz")[1]
+    assert ready["type_classifier"]["version"] == service["classifier"]["registered"]["version"]
+    assert ready["type_classifier"]["classes"] == ["kimono", "skirt"] and ready["type_classifier"]["alias"] == "production"
+    body, ctype = multipart("image", "skirt.png", png)
+    st, a, _ = call(url, "v1/sketch", raw=body, ctype=ctype)
+    assert st == 200, a
+    p = a["type_probabilities"]
+    assert a["type"] == "skirt" and a["type_inferred"] is True and set(p) == {"kimono", "skirt"}
+    assert abs(sum(p.values()) - 1) < 1e-6 and p["skirt"] > 0.5, p
+    # the type given: as before, and the same design as the inferred one
+    st, b, _ = call(url, "v1/sketch?type=skirt", raw=body, ctype=ctype)
+    assert st == 200 and b["type_inferred"] is False and "type_probabilities" not in b
+    assert b["params"] == a["params"] and b["mesh"] == a["mesh"]
+    body, ctype = multipart("image", "kimono.png", sketch_png("kimono"))
+    st, k, _ = call(url, "v1/sketch", raw=body, ctype=ctype)
+    assert st == 200 and k["type"] == "kimono" and k["type_probabilities"]["kimono"] > 0.5, k
+    check_mesh(k["mesh"])
+    # a blank page: one line, as with a type
+    st, out, _ = call(url, "v1/sketch", raw=multipart("image", "blank.png", blank_png())[0], ctype=ctype)
+    assert st == 422 and "no strokes" in out["detail"] and "\n" not in out["detail"], out
+
+
 # ---------------------------------------------------------------- interpolate, retarget, pattern
 
 
@@ -483,3 +507,47 @@ def test_garment_serve_errors_are_one_line(tmp_path, serve_registry):
     assert r.returncode == 2 and f"cannot listen on 127.0.0.1:{port}" in r.stderr
     r = subprocess.run(env_py + ["--model", str(tmp_path / "nothing")], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "no model in" in r.stderr
+
+
+def test_an_untyped_sketch_without_a_classifier_or_with_one_of_another_framing_is_one_line(serve_registry, png,
+                                                                                            tmp_path):
+    """In process (the app on the service object, no Ray): a model folder without a
+    classifier, then with one that learned from fit-framed sketches."""
+    import shutil
+
+    import torch
+    from starlette.testclient import TestClient
+
+    from garment_ops.learn.classify import TypeClassifier
+    from garment_ops.sketch.identity import LEGACY_IDENTITY
+    from workflows.serve.app import make_app
+    from workflows.serve.config import ServeConfig
+    from workflows.serve.service import DesignService
+    from workflows.type_classifier import ARTIFACT
+
+    models = tmp_path / "models"
+    shutil.copytree(serve_registry["dirs"]["skirt"], models / "skirt")
+    threads = torch.get_num_threads()
+    svc = DesignService(ServeConfig(model_dir=str(models), reload_interval_s=0))
+    try:
+        client = TestClient(make_app(svc))
+        body, ctype = multipart("image", "skirt.png", png)
+        post = lambda path: client.post(path, content=body, headers={"Content-Type": ctype})  # noqa: E731
+        r = post("/v1/sketch")
+        assert r.status_code == 422 and svc.ready()["type_classifier"] is None
+        detail = r.json()["detail"]
+        assert "no type classifier is loaded" in detail and "?type=skirt" in detail and "\n" not in detail
+        assert post("/v1/sketch?type=skirt").status_code == 200
+        clf = TypeClassifier.load(serve_registry["classifier"]["model_dir"])
+        clf.identity = {**LEGACY_IDENTITY, "framing": {"rule": "fit", "fill": 0.85, "size": 224}}
+        clf.save(models / ARTIFACT)
+        svc.models.reload()
+        assert svc.ready()["type_classifier"]["source"] == str(models / ARTIFACT)
+        r = post("/v1/sketch")
+        detail = r.json()["detail"]
+        assert r.status_code == 422 and "fit framing" in detail and "body framing" in detail and "\n" not in detail
+    finally:
+        svc.close()
+        if svc._blas is not None:
+            svc._blas.restore_original_limits()
+        torch.set_num_threads(threads)

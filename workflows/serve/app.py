@@ -15,7 +15,7 @@ from garment_ops.errors import GarmentError
 
 from .config import DEFAULT_UI_DIR
 from .jobs import Busy
-from .models import Loaded, NotServed
+from .models import Loaded, NoClassifier, NotServed
 from .service import DesignService
 
 log = logging.getLogger("garment.serve")
@@ -150,7 +150,7 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
             from garment_ops.drape.export import to_glb
 
             mesh = payload["mesh"]
-            extras = {k: payload[k] for k in ("type", "params", "material", "betas", "model_version") if k in payload}
+            extras = {k: payload[k] for k in ("type", "type_probabilities", "params", "material", "betas", "model_version") if k in payload}
             data = to_glb(np.asarray(mesh["vertices"]), np.asarray(mesh["faces"]), np.asarray(mesh["uv"]),
                           name=payload.get("type", "garment"), extras=extras)
             return Response(data, media_type=MEDIA_GLB,
@@ -255,11 +255,16 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
         raise HTTPException(415, "send the sketch as multipart/form-data (field image) or as JSON {image_base64}")
 
     @app.post("/v1/sketch", tags=["design"], openapi_extra=sketch_body, responses=glb_doc)
-    async def sketch(request: Request, type: GType = Query(..., description="garment type"),
+    async def sketch(request: Request, type: GType | None = Query(None, description="garment type (none: the type "
+                                                                  "classifier reads it from the sketch and answers "
+                                                                  "type_inferred and type_probabilities)"),
                      fit: bool = Query(False, description="frame a scale-free drawing into the body window (by "
                                        "default the image is read at the canvas's scale: the body window)"),
                      format: str = Format):
-        service.models.get(type)
+        if type is not None:
+            service.models.get(type)
+        elif service.models.classifier is None:
+            raise NoClassifier(service.models.types)
         data = await image_bytes(request)
         try:
             im = open_image_bytes(data, "the sketch", max_bytes=cfg.max_upload_bytes, max_pixels=cfg.max_upload_pixels)

@@ -33,6 +33,17 @@ class Loaded:
     loaded_at: float = field(default_factory=time.time)
 
 
+@dataclass
+class LoadedClassifier:
+    """The type classifier as a request sees it (swapped whole, like a model)."""
+
+    model: Any
+    """A :class:`garment_ops.learn.classify.TypeClassifier`."""
+    version: str
+    source: str
+    loaded_at: float = field(default_factory=time.time)
+
+
 class ModelSet:
     """The served models: loaded at start, swapped when the registry alias moves.
 
@@ -42,6 +53,8 @@ class ModelSet:
     def __init__(self, cfg: ServeConfig):
         self.cfg = cfg
         self._models: dict[str, Loaded] = {}
+        self.classifier: LoadedClassifier | None = None
+        """The type classifier of the same alias (or the model folder's), None without one."""
         self._lock = threading.Lock()
         self.last_check: float | None = None
         self.last_error: str | None = None
@@ -80,6 +93,7 @@ class ModelSet:
                 self._from_dir()
             else:
                 self._from_registry()
+            self._classifier()
             return {t: v.version for t, v in self._models.items()}
 
     def _from_dir(self) -> None:
@@ -119,6 +133,35 @@ class ModelSet:
         if errors and not self._models:
             raise GarmentError(f"no model could be loaded: {self.last_error}")
 
+    def _classifier(self) -> None:
+        """Load the type classifier, or swap a moved one in; a failure keeps the old one and says why."""
+        from workflows import type_classifier as TC
+
+        try:
+            if self.cfg.model_dir:
+                d = TC.in_model_dir(self.cfg.model_dir)
+                version = str(int((d / "classifier.npz").stat().st_mtime)) if d is not None else None
+            else:
+                version = TC.registered_version(self.cfg.mlflow_uri, self.cfg.alias)
+            if version is None or (self.classifier is not None and self.classifier.version == version):
+                return
+            if self.cfg.model_dir:
+                clf, _, source = TC.load(model_dir=self.cfg.model_dir)
+            else:
+                clf, source = TC.load_version(self.cfg.mlflow_uri, version), f"{TC.NAME} version {version} (@{self.cfg.alias})"
+            if self.classifier is not None:
+                self.swaps += 1
+                log.info("garment serve: type classifier %s replaced by %s", self.classifier.version, version)
+            self.classifier = LoadedClassifier(clf, version, source)
+        except Exception as exc:  # noqa: BLE001 - keep serving; readiness says why
+            msg = f"type classifier: {str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__}"
+            self.last_error = f"{self.last_error}; {msg}" if self.last_error else msg
+
+    def classifier_status(self) -> dict | None:
+        c = self.classifier
+        return None if c is None else {"version": c.version, "source": c.source, "classes": list(c.model.classes),
+                                       "alias": None if self.cfg.model_dir else self.cfg.alias, "loaded_at": c.loaded_at}
+
     def _swap(self, t: str, new: Loaded, keep_dir: bool = False) -> None:
         old = self._models.get(t)
         self._models[t] = new
@@ -152,5 +195,11 @@ class ModelSet:
 
 
 class NotServed(GarmentError):
-    def __init__(self, t: str, served: list[str]):
-        super().__init__(f"no model is served for garment type {t!r}; served: {', '.join(served) or 'none'}")
+    def __init__(self, t: str, served: list[str], prefix: str = ""):
+        super().__init__(f"{prefix}no model is served for garment type {t!r}; served: {', '.join(served) or 'none'}")
+
+
+class NoClassifier(GarmentError):
+    def __init__(self, served: list[str]):
+        super().__init__("no type classifier is loaded, so the garment type cannot be read from the sketch: give it "
+                         f"(?type={'|'.join(served) or 'TYPE'})")

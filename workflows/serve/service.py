@@ -8,7 +8,7 @@ import numpy as np
 
 from .config import ServeConfig
 from .jobs import Busy, jobs_actor
-from .models import Loaded, ModelSet, NotServed
+from .models import Loaded, ModelSet, NoClassifier, NotServed
 
 
 class DesignService:
@@ -52,7 +52,8 @@ class DesignService:
 
     def ready(self) -> dict:
         st = self.models.status()
-        return {"ready": bool(st), "models": st, "last_check": self.models.last_check,
+        return {"ready": bool(st), "models": st, "type_classifier": self.models.classifier_status(),
+                "last_check": self.models.last_check,
                 "last_error": self.models.last_error, "swaps": self.models.swaps}
 
     # ------------------------------------------------------------ designs
@@ -69,22 +70,43 @@ class DesignService:
         verts = m.model.from_params(d.params, d.material, d.betas)
         return {**d.to_dict(), "model_version": m.version, "mesh": mesh_payload(verts, m.faces, m.uv)}, m
 
-    def sketch(self, t: str, image, fit: bool = False) -> tuple[dict, Loaded]:
+    def sketch(self, t: str | None, image, fit: bool = False) -> tuple[dict, Loaded]:
         """``image``: a PIL image (already size-checked), read at the canvas's scale (the
-        body window) unless ``fit``, which frames a scale-free drawing into the window."""
+        body window) unless ``fit``, which frames a scale-free drawing into the window.
+        Without ``t`` the type classifier names the type (its most probable one; 404 when no
+        model of that type is served) and the answer adds ``type_probabilities``."""
         from garment_ops.learn.design import check_design, mesh_payload
         from garment_ops.sketch import normalize_user_sketch
         from garment_ops.sketch.io import to_uint8
 
+        inferred = None
+        if t is None:
+            c = self.models.classifier
+            if c is None:
+                raise NoClassifier(self.models.types)
+            ccfg = c.model.sketch_config()
+            sk = normalize_user_sketch(image, ccfg, max_side=2 * c.model.sketch_px, fit=fit)
+            probs = c.model.probabilities(sk)
+            t = max(probs, key=probs.get)
+            if t not in self.models.types:
+                raise NotServed(t, self.models.types, f"the type classifier reads the sketch as a {t} "
+                                f"(p {probs[t]:.2f}), but ")
+            inferred = {"type_inferred": True, "type_probabilities": probs, "type_classifier_version": c.version}
         m = self.models.get(t)
         cfg = m.model.sketch_config()
-        # strokes are found at twice the sketch's size at most: the output is redrawn at 1x
-        sk = normalize_user_sketch(image, cfg, max_side=2 * m.model.sketch_px, fit=fit)
+        if inferred is None:
+            # strokes are found at twice the sketch's size at most: the output is redrawn at 1x
+            sk = normalize_user_sketch(image, cfg, max_side=2 * m.model.sketch_px, fit=fit)
+        else:
+            m.model.check_sketches(c.model.identity, "the sketches the type classifier reads")
+            if cfg != ccfg:  # same framing, other drawing settings: read it again the model's way
+                sk = normalize_user_sketch(image, cfg, max_side=2 * m.model.sketch_px, fit=fit)
         framing = "fit" if (fit or cfg.framing == "fit") else "canvas"
         params, material, betas, verts = m.model.from_sketch(sk)
         d = check_design(t, _clip_to_ranges(t, params), _clip_to_ranges("material", material),
                          np.clip(betas, -_beta_bound(), _beta_bound()))
         return {**d.to_dict(), "model_version": m.version, "units": _units(t), "framing": framing,
+                **(inferred or {"type_inferred": False}),
                 "sketch_png_base64": _png_base64(to_uint8(sk)), "mesh": mesh_payload(verts, m.faces, m.uv)}, m
 
     def interpolate(self, t: str, a: dict, b: dict, steps: int) -> dict:
