@@ -57,7 +57,7 @@ class ClassifierConfig:
     """Seeds the fold assignment, the randomised PCA and the subsample of ``max_drapes``."""
     max_drapes: int = 2000
     """At most this many training drapes per type (a seeded subsample): the fit's time and
-    memory stay bounded on a large store (measured: 1,157 drapes, 3 views each, ~35 s)."""
+    memory stay bounded on a large store (measured: 1,157 drapes, 3 views each, ~13 s)."""
 
 
 @dataclass
