@@ -315,8 +315,13 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_finishes_without_redrawing(ray_clust
         passes, counts = read_markers(grp)
         assert (counts[ok] == 1).all(), f"a {t} sample was drawn twice: {counts}"
         assert (passes[ok] == 1).all() and framing_name(identity_of_store(dict(grp.attrs))) == "body"
-        assert report.types[t]["done_before"] == int((done[t][ok] > 0).sum())
-        assert report.types[t]["done_before"] + report.types[t]["resketched"] == int(ok.sum())
+        # a type the interrupted run finished is current now; the rest were done before this pass
+        drawn_before = int((done[t][ok] > 0).sum())
+        if report.types[t]["current"]:
+            assert report.types[t]["current"] == drawn_before == int(ok.sum())
+        else:
+            assert report.types[t]["done_before"] == drawn_before
+            assert report.types[t]["done_before"] + report.types[t]["resketched"] == int(ok.sum())
         for i in np.flatnonzero(ok):
             assert np.array_equal(grp["sketches"][i], expected_sketches(url, t, i))
     assert_same(before, snapshot(url))

@@ -355,7 +355,7 @@ def run_train(cfg: TrainConfig, *, address: str | None = None, fresh: bool = Fal
         beside = [Path(r.model_dir).parent for r in report.types.values() if r.model_dir]
         report.type_classifier = train_classifier(url, seed=cfg.seed, storage_options=cfg.storage_options, uri=uri,
                                                   experiment_id=exp_id, register=cfg.register, beside=beside,
-                                                  log=lambda line: print(line, flush=True))
+                                                  log=lambda line: print(line, file=sys.stderr, flush=True))
     finally:
         if started:
             import ray
