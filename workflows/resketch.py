@@ -271,8 +271,11 @@ def _run(report: ResketchReport, lease, *, workers: int | None, address: str | N
             progress.tick(force=True)
     except KeyboardInterrupt:
         report.status = "interrupted"
-        log.warning("interrupted: cancelling %d samples in flight; drawn samples are kept", len(inflight))
-        for ref in inflight:
+        log.warning("interrupted: letting %d samples in flight finish; drawn samples are kept", len(inflight))
+        # a sample takes ~0.1 s: wait for those in flight rather than force-cancel them (a task
+        # that completed as it was cancelled crashed Ray's core worker: "not pending <task id>")
+        _, late = ray.wait(list(inflight), num_returns=len(inflight), timeout=10.0) if inflight else ([], [])
+        for ref in late:
             ray.cancel(ref, force=True)
     except GarmentError:  # the lease was lost: another driver owns the store now
         for ref in inflight:
