@@ -3,6 +3,7 @@ the designers' service; and how the suite is spread over parallel workers."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
@@ -16,6 +17,32 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+
+@contextlib.contextmanager
+def local_ray(num_cpus: int = 2):
+    """A local Ray with its temp files in a short private dir (socket paths are
+    length-limited); yields its GCS address and shuts it down after."""
+    import ray
+
+    tmp = tempfile.mkdtemp(prefix="gray", dir="/tmp")
+    saved = {k: os.environ.get(k) for k in ("TMPDIR", "RAY_TMPDIR", "RAY_USAGE_STATS_ENABLED", "MLFLOW_DISABLE_TELEMETRY")}
+    os.environ.update(TMPDIR=tmp, RAY_TMPDIR=tmp, RAY_USAGE_STATS_ENABLED="0", MLFLOW_DISABLE_TELEMETRY="true")
+    if ray.is_initialized():
+        ray.shutdown()
+    ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, _temp_dir=os.path.join(tmp, "ray"),
+             log_to_driver=False)
+    try:
+        yield ray.get_runtime_context().gcs_address
+    finally:
+        ray.shutdown()
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        shutil.rmtree(tmp, ignore_errors=True)
+
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent

@@ -16,7 +16,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -26,7 +25,7 @@ import pytest
 ray = pytest.importorskip("ray")
 pytest.importorskip("zarr")
 
-from conftest import ctrl_c_default, write_synthetic_store  # noqa: E402
+from conftest import ctrl_c_default, local_ray, write_synthetic_store  # noqa: E402
 from garment_ops.dataset import lease as L  # noqa: E402
 from garment_ops.dataset import store as S  # noqa: E402
 from garment_ops.dataset.resketch import MARKER, read_markers, resketch_sample  # noqa: E402
@@ -43,22 +42,9 @@ OLD = 77
 
 @pytest.fixture(scope="module")
 def ray_cluster():
-    """A local 2-CPU Ray with its temp files in a short private dir (as test_workflow_build's)."""
-    tmp = tempfile.mkdtemp(prefix="gray", dir="/tmp")
-    saved = {k: os.environ.get(k) for k in ("TMPDIR", "RAY_TMPDIR", "RAY_USAGE_STATS_ENABLED")}
-    os.environ.update(TMPDIR=tmp, RAY_TMPDIR=tmp, RAY_USAGE_STATS_ENABLED="0")
-    if ray.is_initialized():
-        ray.shutdown()
-    ray.init(address="local", num_cpus=2, include_dashboard=False, _temp_dir=os.path.join(tmp, "ray"),
-             log_to_driver=False)
-    yield ray.get_runtime_context().gcs_address
-    ray.shutdown()
-    for k, v in saved.items():
-        if v is None:
-            os.environ.pop(k, None)
-        else:
-            os.environ[k] = v
-    shutil.rmtree(tmp, ignore_errors=True)
+    """A local 2-CPU Ray (conftest.local_ray)."""
+    with local_ray() as address:
+        yield address
 
 
 @pytest.fixture(scope="module")

@@ -11,11 +11,9 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from pathlib import Path
@@ -28,7 +26,7 @@ pytest.importorskip("mlflow")
 pytest.importorskip("zarr")
 pytest.importorskip("newton")
 
-from conftest import ctrl_c_default  # noqa: E402
+from conftest import ctrl_c_default, local_ray  # noqa: E402
 from garment_ops.dataset import config as C  # noqa: E402
 from garment_ops.dataset import store as S  # noqa: E402
 from garment_ops.dataset.samples import read_sample  # noqa: E402
@@ -39,22 +37,9 @@ TINY = REPO / "configs" / "tiny.yaml"
 
 @pytest.fixture(scope="module")
 def ray_cluster():
-    """A local 2-CPU Ray with its temp files in a short private dir (socket paths are length-limited)."""
-    tmp = tempfile.mkdtemp(prefix="gray", dir="/tmp")
-    saved = {k: os.environ.get(k) for k in ("TMPDIR", "RAY_TMPDIR", "RAY_USAGE_STATS_ENABLED", "MLFLOW_DISABLE_TELEMETRY")}
-    os.environ.update(TMPDIR=tmp, RAY_TMPDIR=tmp, RAY_USAGE_STATS_ENABLED="0", MLFLOW_DISABLE_TELEMETRY="true")
-    if ray.is_initialized():
-        ray.shutdown()
-    ray.init(address="local", num_cpus=2, include_dashboard=False, _temp_dir=os.path.join(tmp, "ray"),
-             log_to_driver=False)
-    yield ray.get_runtime_context().gcs_address
-    ray.shutdown()
-    for k, v in saved.items():
-        if v is None:
-            os.environ.pop(k, None)
-        else:
-            os.environ[k] = v
-    shutil.rmtree(tmp, ignore_errors=True)
+    """A local 2-CPU Ray (conftest.local_ray)."""
+    with local_ray() as address:
+        yield address
 
 
 def tiny(tmp_path, **kw):
