@@ -391,11 +391,10 @@ def _warm_start(model: GarmentModel, tr: _Arrays, cfg: TrainConfig, ctx: Context
     mean, proj = net.hog_mean.cpu().numpy().astype(np.float64), net.hog_proj.cpu().numpy().astype(np.float64)
     norms = np.linalg.norm(proj, axis=0)
     scale = np.where(norms > 0, 1.0 / np.where(norms > 0, norms, 1.0), 0.0)
-    parts = ctx.all_gather((tr.x, tr.p, tr.m))
-    x = np.concatenate([q[0] for q in parts])
     # the clean view only: a ridge fitted on the augmented views too did worse on clean sketches
     # (skirt, train-v2: 25.3 against 23.7 mm); the blocks still train on every view
-    feat = ((x[:, 0] - mean) @ proj)[:, None]
+    parts = ctx.all_gather((tr.x[:, 0], tr.p, tr.m))
+    feat = ((np.concatenate([q[0] for q in parts]) - mean) @ proj)[:, None]
     w = cfg.loss_weights
     ws = warm_start(feat, scale, np.concatenate([q[1] for q in parts]), np.concatenate([q[2] for q in parts]),
                     model.config.latent_dim, weights=(w[0] + w[3], w[1] + w[2]))
