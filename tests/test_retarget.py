@@ -136,6 +136,30 @@ def test_numpy_gradient_matches_torch_autograd(model, design):
     assert a.style_distance == pytest.approx(b.style_distance, rel=1e-3)
 
 
+def test_numpy_path_covers_the_default_models_linear_path(learn_store, design):
+    """configs/train/default.yaml trains with ``linear_path`` (blocks + a Linear beside them):
+    the numpy path compiles it and agrees with torch autograd (it used to raise TypeError,
+    which made every /v1/retarget of a default-trained model a 500)."""
+    cfg = TrainConfig(store=learn_store, garment_types=("skirt",), epochs=3, batch_size=16, patience=0,
+                      style_epochs=3, baseline=False,
+                      model=ModelConfig(s2l_width=64, n_pca=12, residual=True, linear_path=True))
+    idx = index_store(learn_store, "skirt", val_fraction=cfg.val_fraction, seed=cfg.seed)
+    lin = train_local(idx, cfg)[0].model
+    assert hasattr(lin.net.p2l, "linear") and hasattr(lin.net.l2m, "linear")
+    fast, ref = R._style_of_design(lin, "numpy"), R._style_of_design(lin, "torch")
+    assert isinstance(fast, R._NumpyPath)
+    gs = lin.space.slices()["garment"]
+    rng = np.random.default_rng(1)
+    u, s0 = rng.random(lin.space.dim), rng.standard_normal(lin.config.style_dim)
+    (la, ga), (lb, gb) = fast.loss_grad(u, gs, s0), ref.loss_grad(u, gs, s0)
+    assert la == pytest.approx(lb, rel=1e-10) and np.abs(gb).max() > 0
+    np.testing.assert_allclose(ga, gb, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(fast.embed(u), ref.embed(u), rtol=1e-10, atol=1e-12)
+    params, material, betas, targets = design
+    r = R.retarget(lin, params, material, betas, targets[0])[0]
+    assert np.isfinite(r.style_distance) and r.style_distance <= r.naive_style_distance + 1e-9
+
+
 def test_proximity_keeps_the_design_nearer_the_naive_one(model, design):
     params, material, betas, targets = design
     span = np.array([s["high"] - s["low"] for s in model.space.param_specs])

@@ -221,54 +221,81 @@ class _TorchPath:
 class _NumpyPath:
     """The same function and gradient with numpy float64 and a hand-written backward pass,
     for the blocks :func:`~garment_ops.learn.model.mlp` builds without LayerNorm (Linear,
-    ReLU, eval-mode BatchNorm as an affine map, Dropout as identity, skip connections).
+    ReLU, eval-mode BatchNorm as an affine map, Dropout as identity, skip connections, and
+    ``linear_path``'s plain Linear beside the blocks).
     At one body per call torch's per-layer overhead dominates: this is ~10x faster.
     :meth:`compile` returns None for any other structure (the torch path is used then)."""
 
-    def __init__(self, layers: list):
-        self.layers = layers
-        """Per block: (W (out, in), b (out,), relu, scale (out,) or None, shift (out,) or None, skip)."""
+    def __init__(self, stages: list):
+        self.stages = stages
+        """Per mapping (p2l, l2m, style): (blocks, linear) where blocks is, per block, (W (out, in),
+        b (out,), relu, scale (out,) or None, shift (out,) or None, skip), and linear the
+        (W, b) of ``linear_path``'s Linear added to the blocks' output, or None."""
+
+    @staticmethod
+    def _linear(lin) -> tuple[np.ndarray, np.ndarray]:
+        return lin.weight.detach().double().numpy().copy(), lin.bias.detach().double().numpy().copy()
+
+    @classmethod
+    def _blocks(cls, seq) -> list | None:
+        import torch.nn as nn
+
+        if not isinstance(seq, nn.Sequential):
+            return None
+        layers = []
+        for block in seq:
+            lin, post = getattr(block, "linear", None), getattr(block, "post", None)
+            if not isinstance(lin, nn.Linear) or not isinstance(post, nn.Sequential):
+                return None
+            W, bias = cls._linear(lin)
+            relu, scale, shift = False, None, None
+            for i, mod in enumerate(post):
+                if isinstance(mod, nn.ReLU) and i == 0:
+                    relu = True
+                elif isinstance(mod, nn.BatchNorm1d) and relu and scale is None and mod.track_running_stats:
+                    var = mod.running_var.detach().double().numpy()
+                    mean = mod.running_mean.detach().double().numpy()
+                    g = mod.weight.detach().double().numpy() if mod.affine else np.ones_like(var)
+                    beta = mod.bias.detach().double().numpy() if mod.affine else np.zeros_like(var)
+                    scale = g / np.sqrt(var + mod.eps)
+                    shift = beta - mean * scale
+                elif isinstance(mod, nn.Dropout):
+                    continue
+                else:
+                    return None
+            layers.append((W, bias, relu, scale, shift, bool(block.skip)))
+        return layers
 
     @classmethod
     def compile(cls, model: GarmentModel) -> "_NumpyPath | None":
         import torch.nn as nn
 
-        layers = []
+        stages = []
         for seq in (model.net.p2l, model.net.l2m, model.net.style):
-            for block in seq:
-                lin, post = getattr(block, "linear", None), getattr(block, "post", None)
-                if not isinstance(lin, nn.Linear) or not isinstance(post, nn.Sequential):
-                    return None
-                W = lin.weight.detach().double().numpy().copy()
-                bias = lin.bias.detach().double().numpy().copy()
-                relu, scale, shift = False, None, None
-                for i, mod in enumerate(post):
-                    if isinstance(mod, nn.ReLU) and i == 0:
-                        relu = True
-                    elif isinstance(mod, nn.BatchNorm1d) and relu and scale is None and mod.track_running_stats:
-                        var = mod.running_var.detach().double().numpy()
-                        mean = mod.running_mean.detach().double().numpy()
-                        g = mod.weight.detach().double().numpy() if mod.affine else np.ones_like(var)
-                        beta = mod.bias.detach().double().numpy() if mod.affine else np.zeros_like(var)
-                        scale = g / np.sqrt(var + mod.eps)
-                        shift = beta - mean * scale
-                    elif isinstance(mod, nn.Dropout):
-                        continue
-                    else:
-                        return None
-                layers.append((W, bias, relu, scale, shift, bool(block.skip)))
-        return cls(layers)
+            side = getattr(seq, "linear", None)
+            if isinstance(side, nn.Linear) and hasattr(seq, "blocks"):  # linear_path: blocks(x) + linear(x)
+                blocks, lin = cls._blocks(seq.blocks), cls._linear(side)
+            else:
+                blocks, lin = cls._blocks(seq), None
+            if blocks is None:
+                return None
+            stages.append((blocks, lin))
+        return cls(stages)
 
     def _forward(self, x: np.ndarray, keep: bool):
         tape = []
-        for W, b, relu, scale, shift, skip in self.layers:
-            z = x @ W.T + b
-            mask = z > 0 if relu else None
-            y = z * mask if relu else z
-            if scale is not None:
-                y = y * scale + shift
-            tape.append(mask)
-            x = x + y if skip else y
+        for layers, lin in self.stages:
+            x_in = x
+            for W, b, relu, scale, shift, skip in layers:
+                z = x @ W.T + b
+                mask = z > 0 if relu else None
+                y = z * mask if relu else z
+                if scale is not None:
+                    y = y * scale + shift
+                tape.append(mask)
+                x = x + y if skip else y
+            if lin is not None:
+                x = x + x_in @ lin[0].T + lin[1]
         return x, (tape if keep else None)
 
     def embed(self, u: np.ndarray) -> np.ndarray:
@@ -278,12 +305,17 @@ class _NumpyPath:
         out, tape = self._forward(np.asarray(u, np.float64)[None], True)
         r = out - s0[None]
         g = 2.0 * r
-        for (W, _, relu, scale, _, skip), mask in zip(reversed(self.layers), reversed(tape)):
-            gy = g * scale if scale is not None else g
-            if relu:
-                gy = gy * mask
-            gx = gy @ W
-            g = g + gx if skip else gx
+        masks = iter(reversed(tape))
+        for layers, lin in reversed(self.stages):
+            g_out = g
+            for (W, _, relu, scale, _, skip), mask in zip(reversed(layers), masks):
+                gy = g * scale if scale is not None else g
+                if relu:
+                    gy = gy * mask
+                gx = gy @ W
+                g = g + gx if skip else gx
+            if lin is not None:
+                g = g + g_out @ lin[0]
         return float((r * r).sum()), g[0, gs].copy()
 
 
