@@ -64,7 +64,8 @@ def _promote_classifier(uri: str, tc: dict | None, store: str) -> None:
           + (f" (test accuracy {100 * acc:.1f} %)" if acc is not None else ""), flush=True)
 
 
-def studio_from_args(args: argparse.Namespace) -> int:
+def studio_from_args(args: argparse.Namespace, *, end_process: bool = False) -> int:
+    """The four steps; ``end_process``: as :func:`~workflows.serve.cli.serve_from_args`'s, once the service stopped."""
     from garment_ops.dataset.config import load_config as load_build
     from garment_ops.learn.config import load_config as load_train
     from workflows import tracking as T
@@ -121,14 +122,14 @@ def studio_from_args(args: argparse.Namespace) -> int:
     print("studio 4/4: serving the designers' UI", flush=True)
     serve_args = argparse.Namespace(mlflow_uri=uri, alias="production", model_dir=None, types=None, host=args.host,
                                     port=args.port, replicas="1", reload_interval=30.0, address=None, num_cpus=None)
-    return serve_from_args(serve_args)
+    return serve_from_args(serve_args, end_process=end_process)
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m workflows.studio", description=__doc__.split("\n\n")[0])
     add_studio_args(p)
     try:
-        return studio_from_args(p.parse_args(argv))
+        return studio_from_args(p.parse_args(argv), end_process=True)
     except GarmentError as exc:
         print(f"studio: error: {exc}", file=sys.stderr)
         return 2

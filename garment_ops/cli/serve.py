@@ -28,10 +28,10 @@ def register(subparsers) -> None:
 def run_studio(args: argparse.Namespace) -> int:
     from workflows.studio import studio_from_args
 
-    return studio_from_args(args)
+    return studio_from_args(args, end_process=True)
 
 
 def run_serve(args: argparse.Namespace) -> int:
     from workflows.serve import serve_from_args
 
-    return serve_from_args(args)
+    return serve_from_args(args, end_process=True)

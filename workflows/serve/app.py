@@ -166,7 +166,7 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
 
     @app.get("/readyz", tags=["ops"])
     def readyz():
-        r = service.ready()
+        r = {**service.ready(), "replica_pid": os.getpid()}  # which process answers (the fault tests kill it)
         return r if r["ready"] else JSONResponse(r, status_code=503)
 
     @app.post("/v1/admin/reload", tags=["ops"])

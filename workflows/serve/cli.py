@@ -7,7 +7,9 @@ torch load when the service starts."""
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -29,9 +31,12 @@ def add_serve_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--num-cpus", type=int, help="CPUs of the local Ray (default: this machine's)")
 
 
-def serve_from_args(args: argparse.Namespace, *, ready=None) -> int:
+def serve_from_args(args: argparse.Namespace, *, ready=None, end_process: bool = False) -> int:
     """``garment serve``: start (or join) Ray, deploy the app on host:port, print the URL,
-    run until interrupted, then shut the app down."""
+    run until Ctrl-C or SIGTERM, then let the requests in flight finish, delete the app and
+    shut the local Ray down. ``end_process`` (the commands): once all that is done, end the
+    process at once with the exit code, skipping the interpreter's teardown of MLflow's and
+    Ray's modules (3-9 s of CPU on a busy 2-core machine: too long for a stop budget of 15 s)."""
     import socket
 
     from workflows import tracking as T
@@ -73,11 +78,16 @@ def serve_from_args(args: argparse.Namespace, *, ready=None) -> int:
 
     from .deployment import build_app
     from .jobs import JOBS_ACTOR, JOBS_NAMESPACE
+    from .proxy import IMPORT_PATH
 
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     address = args.address or os.environ.get("RAY_ADDRESS")
+    if not address:  # the local Ray's proxy answers a request its replica died under with a 503 saying so
+        os.environ.setdefault("RAY_SERVE_HTTP_PROXY_CALLBACK_IMPORT_PATH", IMPORT_PATH)
     init = {"address": address} if address else {"num_cpus": args.num_cpus, "include_dashboard": False}
     ray.init(**init, log_to_driver=False, configure_logging=False)
+    stopped = False
+    term = _StopOnTerm()  # after ray.init: Ray's own handler (a native stack dump and an abort) replaced
     try:
         serve.start(http_options={"host": args.host, "port": args.port})
         t0 = time.monotonic()
@@ -90,13 +100,17 @@ def serve_from_args(args: argparse.Namespace, *, ready=None) -> int:
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:
-        print("garment serve: stopping", file=sys.stderr)
+        print("garment serve: " + ("SIGTERM received, " if term.received else "") + "stopping (requests in flight "
+              "finish first)", file=sys.stderr, flush=True)
+        stopped = True
         return 0
     finally:
+        import logging
+
+        term.stopping = True
+        logging.getLogger("ray.serve").setLevel(logging.WARNING)  # the stop is the one line above
         try:
-            serve.delete(APP_NAME)
-            if not address:
-                serve.shutdown()
+            serve.delete(APP_NAME)  # waits for the replicas to finish the requests in flight
         except Exception:  # noqa: BLE001 - Ray is going away anyway
             pass
         try:
@@ -105,6 +119,37 @@ def serve_from_args(args: argparse.Namespace, *, ready=None) -> int:
         except Exception:  # noqa: BLE001
             pass
         ray.shutdown()
+        term.restore()
+        if stopped and end_process:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(0)
+
+
+class _StopOnTerm:
+    """SIGTERM (systemd, Kubernetes, ``kill``) takes Ctrl-C's path: a KeyboardInterrupt in the
+    main thread, so that the app is deleted (Serve lets the requests in flight finish) and the
+    local Ray shut down with every process it started. Installed after ``ray.init``, which
+    puts its own handler in place (Ray's native one dumps a stack trace and aborts, leaving
+    Ray's agents running). A SIGTERM once the shutdown has begun is ignored: it finishes."""
+
+    def __init__(self):
+        self.received = False
+        self.stopping = False
+        self._old = None
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGTERM, self._on_term)
+
+    def _on_term(self, signum, frame):
+        if self.received or self.stopping:
+            return
+        self.received = True
+        raise KeyboardInterrupt
+
+    def restore(self) -> None:
+        if self._old is not None:
+            signal.signal(signal.SIGTERM, self._old)
+            self._old = None
 
 
 def _ready_models(url: str) -> dict:
@@ -122,7 +167,7 @@ def main(argv=None) -> int:
                                 description="The designers' service: a Ray Serve application with a FastAPI ingress.")
     add_serve_args(p)
     try:
-        return serve_from_args(p.parse_args(argv))
+        return serve_from_args(p.parse_args(argv), end_process=True)
     except GarmentError as exc:
         print(f"garment serve: error: {exc}", file=sys.stderr)
         return 2

@@ -46,7 +46,9 @@ def build_app(args: dict):
             a[k] = int(a[k])
     ServeConfig.from_dict(a)  # fail here, with the reason, rather than in a replica
     opts = {"name": "GarmentService", "max_ongoing_requests": ongoing, "ray_actor_options": {"num_cpus": cpus},
-            "health_check_period_s": 10}
+            # a dead replica is noticed within 2 s and replaced (recovery <= 30 s with model loading);
+            # a stop lets the requests in flight finish for up to 8 s (garment serve's SIGTERM budget: 15 s)
+            "health_check_period_s": 2, "graceful_shutdown_wait_loop_s": 0.5, "graceful_shutdown_timeout_s": 8}
     if replicas == "auto":
         opts["autoscaling_config"] = {"min_replicas": 1, "max_replicas": 4, "target_ongoing_requests": 4}
     else:
