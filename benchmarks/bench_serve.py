@@ -101,12 +101,12 @@ def load(url: str, make_request, clients: int, seconds: float) -> dict:
             "p99_ms": float(np.percentile(a, 99)), "errors": len(errors), "error_kinds": sorted(set(errors))[:5]}
 
 
-def start_service(uri: str, port: int, replicas: str = "1") -> tuple[subprocess.Popen, str]:
+def start_service(uri: str, port: int, replicas: str = "1", alias: str = "production") -> tuple[subprocess.Popen, str]:
     tmp = tempfile.mkdtemp(prefix="gbench", dir="/tmp")
     env = {**os.environ, "TMPDIR": tmp, "RAY_TMPDIR": tmp, "RAY_USAGE_STATS_ENABLED": "0", "PYTHONPATH": str(REPO)}
     env.pop("RAY_ADDRESS", None)
     proc = subprocess.Popen([sys.executable, "-m", "garment_ops.cli", "serve", "--mlflow-uri", uri, "--port", str(port),
-                             "--replicas", replicas],
+                             "--replicas", replicas, "--alias", alias],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     url = f"http://127.0.0.1:{port}/"
     t0 = time.monotonic()
@@ -135,12 +135,19 @@ def main(argv=None) -> int:
     p.add_argument("--seconds", type=float, default=15.0)
     p.add_argument("--endpoints", default="drape,sketch,body,interpolate")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--alias", default="production", help="registry alias of the service it starts")
+    p.add_argument("--soak", action="store_true", help="the soak instead of the table: mixed traffic, a replica "
+                   "kill and a model swap (needs --mlflow-uri sqlite:////...: it serves a copy of that store)")
     a = p.parse_args(argv)
+    if a.soak:
+        from bench_soak import soak_from_args
+
+        return soak_from_args(a, start_service, sketches, multipart)
     proc = None
     if not a.url:
         if not a.mlflow_uri:
             p.error("give --url of a running service or --mlflow-uri to start one")
-        proc, a.url = start_service(a.mlflow_uri, a.port, a.replicas)
+        proc, a.url = start_service(a.mlflow_uri, a.port, a.replicas, a.alias)
     url = a.url if a.url.endswith("/") else a.url + "/"
     try:
         types = json.loads(urllib.request.urlopen(url + "v1/types", timeout=30).read())["types"][a.type]["params"]

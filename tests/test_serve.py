@@ -475,14 +475,17 @@ def test_moving_the_alias_swaps_the_model_without_dropping_a_request(service, tm
     design = {"type": "skirt", "params": {"length": 0.4}, "betas": MEAN}
     before = call(url, "v1/drape", design)[1]
     assert before["model_version"] == old
-    results, stop = [], threading.Event()
+    results, others, stop = [], [], threading.Event()
+    pair = {"type": "skirt", "a": {"params": {"length": 0.3}}, "b": {"params": {"length": 0.45}}, "steps": 4}
 
-    def client():
+    def client(k: int):  # drapes, and interpolations beside them: the swap under mixed load
         while not stop.is_set():
             st, out, _ = call(url, "v1/drape", design, timeout=60)
             results.append((st, out.get("model_version") if isinstance(out, dict) else None))
+            if k == 0:
+                others.append(call(url, "v1/interpolate", pair, timeout=60)[0])
 
-    threads = [threading.Thread(target=client) for _ in range(3)]
+    threads = [threading.Thread(target=client, args=(k,)) for k in range(3)]
     for t in threads:
         t.start()
     try:
@@ -499,6 +502,7 @@ def test_moving_the_alias_swaps_the_model_without_dropping_a_request(service, tm
             t.join(60)
     assert len(results) > 10
     assert all(st == 200 for st, _ in results), [r for r in results if r[0] != 200][:5]
+    assert others and all(st == 200 for st in others), others
     versions = [v for _, v in results]
     assert versions[0] == old and versions[-1] == new and set(versions) == {old, new}
     after = call(url, "v1/drape", design)[1]

@@ -13,7 +13,7 @@ import numpy as np
 
 from garment_ops.errors import GarmentError
 
-from .config import DEFAULT_UI_DIR
+from .config import ADMIN_TOKEN_ENV, DEFAULT_UI_DIR
 from .jobs import Busy
 from .models import Loaded, NoClassifier, NotServed
 from .service import DesignService
@@ -21,6 +21,38 @@ from .service import DesignService
 log = logging.getLogger("garment.serve")
 
 MEDIA_GLB = "model/gltf-binary"
+
+
+def is_loopback(host: str | None) -> bool:
+    """Whether a bind address or a client address is this machine's loopback (127/8, ::1, localhost)."""
+    import ipaddress
+
+    if not host:
+        return False
+    if host.lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+def admin_denied(token: str | None, authorization: str | None, client: str | None) -> tuple[int, str] | None:
+    """None if an admin call may go on, else (status, one-line reason): with a token, the
+    ``Authorization: Bearer`` header must carry it (401 otherwise); without one, the client
+    must be on loopback (403 otherwise)."""
+    import hmac
+
+    if token:
+        scheme, _, given = (authorization or "").partition(" ")
+        if scheme.lower() != "bearer" or not hmac.compare_digest(given.strip().encode(), token.encode()):
+            return 401, (f"the admin call needs the service's admin token: send 'Authorization: Bearer <token>' "
+                         f"(the token garment serve printed, or its --admin-token / {ADMIN_TOKEN_ENV})")
+        return None
+    if not is_loopback(client):
+        return 403, (f"no admin token is set, so the admin call is open to loopback clients only; start the "
+                     f"service with --admin-token or {ADMIN_TOKEN_ENV} to call it from elsewhere")
+    return None
 
 
 def make_app(service: DesignService, ui_dir: str | Path | None = None):
@@ -169,8 +201,18 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
         r = {**service.ready(), "replica_pid": os.getpid()}  # which process answers (the fault tests kill it)
         return r if r["ready"] else JSONResponse(r, status_code=503)
 
-    @app.post("/v1/admin/reload", tags=["ops"])
-    def reload():
+    admin_token = cfg.admin_token or os.environ.get(ADMIN_TOKEN_ENV) or None
+
+    @app.post("/v1/admin/reload", tags=["ops"], responses={"401": {"description": "the admin token is missing or wrong"},
+                                                           "403": {"description": "no token set: loopback clients only"}})
+    def reload(request: Request):
+        """Check the registry alias now and swap moved models in. With an admin token set
+        (``garment serve --admin-token``, ``GARMENT_ADMIN_TOKEN``) it needs
+        ``Authorization: Bearer <token>``; without one only loopback clients may call it."""
+        denied = admin_denied(admin_token, request.headers.get("authorization"),
+                              request.client.host if request.client else None)
+        if denied:
+            return err(*denied)
         return {"models": service.models.reload(), "last_error": service.models.last_error}
 
     @app.get("/v1/types", tags=["design"])

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from garment_ops.errors import GarmentError
 
-from .config import APP_NAME, REPO, ServeConfig
+from .config import ADMIN_TOKEN_ENV, APP_NAME, REPO, ServeConfig
 
 
 def add_serve_args(p: argparse.ArgumentParser) -> None:
@@ -29,6 +29,8 @@ def add_serve_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reload-interval", type=float, default=30.0, help="seconds between registry alias checks")
     p.add_argument("--address", help="a Ray cluster to deploy on (default: a local Ray)")
     p.add_argument("--num-cpus", type=int, help="CPUs of the local Ray (default: this machine's)")
+    p.add_argument("--admin-token", help=f"the token POST /v1/admin/reload requires (default ${ADMIN_TOKEN_ENV}; on a "
+                   "non-loopback --host without one, a random token is generated and printed)")
 
 
 def serve_from_args(args: argparse.Namespace, *, ready=None, end_process: bool = False) -> int:
@@ -54,8 +56,16 @@ def serve_from_args(args: argparse.Namespace, *, ready=None, end_process: bool =
             s.bind((args.host, args.port))
         except OSError as exc:
             raise GarmentError(f"cannot listen on {args.host}:{args.port}: {exc.strerror or exc}") from None
+    from .app import is_loopback
+
+    token = getattr(args, "admin_token", None) or os.environ.get(ADMIN_TOKEN_ENV) or None
+    generated = token is None and not is_loopback(args.host)
+    if generated:  # exposed: the admin call must not be open to the network
+        import secrets
+
+        token = secrets.token_urlsafe(24)
     app_args = {"mlflow_uri": uri if not args.model_dir else None, "alias": args.alias, "model_dir": args.model_dir,
-                "types": args.types, "reload_interval_s": args.reload_interval,
+                "types": args.types, "reload_interval_s": args.reload_interval, "admin_token": token,
                 "num_replicas": args.replicas if args.replicas == "auto" else int(args.replicas)}
     # check the models before starting anything: a clear line, not a replica crash loop
     probe = ServeConfig.from_dict({k: v for k, v in app_args.items() if k != "num_replicas" and v is not None
@@ -95,6 +105,9 @@ def serve_from_args(args: argparse.Namespace, *, ready=None, end_process: bool =
         url = f"http://{args.host}:{args.port}/"
         print(f"garment serve: the designers' service is up at {url} (API docs {url}docs, "
               f"models {json.dumps(_ready_models(url))}) in {time.monotonic() - t0:.0f} s; Ctrl-C stops it", flush=True)
+        if generated:
+            print(f"garment serve: {args.host} is not loopback, so POST /v1/admin/reload needs 'Authorization: Bearer "
+                  f"{token}' (generated for this run; --admin-token or {ADMIN_TOKEN_ENV} sets your own)", flush=True)
         if ready is not None:
             ready(url)
         while True:

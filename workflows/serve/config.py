@@ -9,6 +9,8 @@ REPO = Path(__file__).resolve().parents[2]
 DEFAULT_UI_DIR = REPO / "dashboards" / "web" / "dist"
 APP_NAME = "garment"
 """The Serve application's name."""
+ADMIN_TOKEN_ENV = "GARMENT_ADMIN_TOKEN"
+"""The environment variable ``garment serve`` and the replicas read the admin token from."""
 
 
 @dataclass
@@ -32,6 +34,10 @@ class ServeConfig:
     simulation_budget_s: float = 240.0
     ui_dir: str | None = None
     """The built UI (None: dashboards/web/dist in this checkout)."""
+    admin_token: str | None = None
+    """The token ``POST /v1/admin/reload`` requires (``Authorization: Bearer <token>``); None:
+    ``GARMENT_ADMIN_TOKEN`` of the replica's environment, and without that only loopback
+    clients may call it. ``garment serve`` sets it whenever it binds anything but loopback."""
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "ServeConfig":
@@ -45,6 +51,9 @@ class ServeConfig:
             raise GarmentError("the service needs mlflow_uri (with alias) or model_dir")
         if cfg.mlflow_uri and cfg.mlflow_uri.startswith("sqlite:///") and not cfg.mlflow_uri.startswith("sqlite:////"):
             raise GarmentError(f"mlflow uri {cfg.mlflow_uri} is relative: give an absolute sqlite:////path/mlflow.db")
+        if cfg.admin_token is not None and (not isinstance(cfg.admin_token, str) or len(cfg.admin_token) < 8
+                                            or any(c.isspace() for c in cfg.admin_token)):
+            raise GarmentError("admin_token: a string of 8 or more characters without spaces expected")
         if cfg.max_simulations < 1 or cfg.max_upload_bytes < 1024 or cfg.max_upload_pixels < 64 * 64:
             raise GarmentError("max_simulations >= 1, max_upload_bytes >= 1024 and max_upload_pixels >= 4096 expected")
         return cfg
