@@ -211,7 +211,7 @@ def soak_from_args(a, start_service, sketches, multipart) -> int:
         print(json.dumps(out, indent=1))
         return 0
     print(f"soak: {clients} clients, {out['wall_s']:.0f} s, {out['requests']} requests ({out['rps']:.1f}/s), "
-          f"{out['errors']} errors; load generator {out["load_generator_cpu_s"]:.1f} s CPU")
+          f"{out['errors']} errors; load generator {out['load_generator_cpu_s']:.1f} s CPU")
     for ep, r in out["endpoints"].items():
         p50 = f"{r['p50_ms']:8.0f}" if r["p50_ms"] is not None else "       -"
         p99 = f"{r['p99_ms']:8.0f}" if r["p99_ms"] is not None else "       -"
