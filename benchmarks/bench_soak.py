@@ -160,6 +160,7 @@ def summarise(res: dict) -> dict:
         in_flight = [r for r in rec if r[0] < tk < r[1]]
         failed_kill = [r for r in rec if r[3] != 200 and r[0] < tk < r[1]]
         after = [r[1] for r in rec if r[0] > tk and r[3] == 200]
+        out["errors_outside_the_kill"] = sum(1 for r in rec if r[3] != 200) - len(failed_kill)
         out["kill"] = {"pid": ev["killed_pid"], "in_flight": len(in_flight), "failed_in_flight": len(failed_kill),
                        "failed_sent_after": sum(1 for r in rec if r[3] != 200 and r[0] >= tk),
                        "recovery_s": (min(after) - tk) if after else None,
@@ -216,6 +217,8 @@ def soak_from_args(a, start_service, sketches, multipart) -> int:
         p50 = f"{r['p50_ms']:8.0f}" if r["p50_ms"] is not None else "       -"
         p99 = f"{r['p99_ms']:8.0f}" if r["p99_ms"] is not None else "       -"
         print(f"  /v1/{ep:<12} {r['ok']:>6} ok {r['failed']:>4} failed   p50 {p50} ms   p99 {p99} ms")
+    if "errors_outside_the_kill" in out:
+        print(f"  errors other than requests in flight at the kill: {out['errors_outside_the_kill']}")
     for kind, n in out["errors_by_kind"].items():
         print(f"  error x{n}: {kind}")
     k = out.get("kill")

@@ -38,6 +38,8 @@ spec:
           containers:
             - name: ray-head
               image: ghcr.io/garment-ops/garment-ops:0.1.0
+              env:  # a request whose replica died gets a 503 saying so (workflows/serve/proxy.py)
+                - {name: RAY_SERVE_HTTP_PROXY_CALLBACK_IMPORT_PATH, value: "workflows.serve.proxy:middlewares"}
               ports:
                 - {containerPort: 8000, name: serve}
                 - {containerPort: 8265, name: dashboard}
@@ -56,6 +58,8 @@ spec:
             containers:
               - name: ray-worker
                 image: ghcr.io/garment-ops/garment-ops:0.1.0
+                env:
+                  - {name: RAY_SERVE_HTTP_PROXY_CALLBACK_IMPORT_PATH, value: "workflows.serve.proxy:middlewares"}
                 resources:
                   requests: {cpu: "4", memory: 8Gi}
                   limits: {cpu: "4", memory: 8Gi}
