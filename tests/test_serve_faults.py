@@ -117,7 +117,6 @@ def test_sigterm_drains_exits_0_with_one_line_and_leaves_nothing(serve_registry)
         assert st == 401, out
         st, out, _ = call(url, "v1/admin/reload", {}, headers={"Authorization": f"Bearer {token}"})
         assert st == 200 and set(out["models"]) == {"skirt", "kimono"}, out
-        before = open(log).read()
         res = {}
 
         def slow():
@@ -137,7 +136,9 @@ def test_sigterm_drains_exits_0_with_one_line_and_leaves_nothing(serve_registry)
         assert code == 0, open(log).read()[-3000:]
         assert res["seconds"] > 0.5, "the request was not in flight at the SIGTERM"
         assert res["status"] == 200 and len(res["out"]["results"]) == 8, res.get("out")
-        tail = open(log).read()[len(before):].strip().splitlines()
+        text = open(log).read()
+        assert "is up at" in text, text[-3000:]
+        tail = text[text.index("is up at"):].strip().splitlines()[1:]  # what follows the start-up line
         assert tail == ["garment serve: SIGTERM received, stopping (requests in flight finish first)"], tail
         t0 = time.monotonic()
         while (left := left_behind(proc.pid, tmp)) and time.monotonic() - t0 < 15:
