@@ -201,6 +201,12 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
         out, m = service.drape(req.type, req.params, req.material, req.betas)
         return mesh_response(out, m, format)
 
+    @app.post("/v1/drape/sketch", tags=["design"])
+    def drape_sketch(req: DesignIn):
+        """The predicted drape drawn as a front line sketch (the renderer of the training
+        sketches, the model's framing): ``sketch_png_base64`` beside the design."""
+        return FastJSON(service.drape_sketch(req.type, req.params, req.material, req.betas))
+
     sketch_body = {"requestBody": {"required": True, "content": {
         "multipart/form-data": {"schema": {"type": "object", "required": ["image"], "properties": {
             "image": {"type": "string", "format": "binary", "description": "a PNG or JPEG drawing"}}}},

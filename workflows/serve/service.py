@@ -116,6 +116,21 @@ class DesignService:
                 "not_read_from_sketch": NOT_READ_FROM_SKETCH, **(inferred or {"type_inferred": False}),
                 "sketch_png_base64": _png_base64(to_uint8(sk)), "mesh": mesh_payload(verts, m.faces, m.uv)}, m
 
+    def drape_sketch(self, t: str, params=None, material=None, betas=None) -> dict:
+        """The design's predicted drape (exactly :meth:`drape`'s mesh) drawn as a front line
+        sketch by the renderer that drew the model's training sketches, in its framing and
+        size: what a sketch of this design looks like to the model (the UI's interpolation
+        view shows one per end). Answers the design and ``sketch_png_base64`` (size x size
+        PNG, grey, white = 255)."""
+        from garment_ops.sketch import render_sketch
+        from garment_ops.sketch.io import to_uint8
+
+        out, m = self.drape(t, params, material, betas)
+        cfg = m.model.sketch_config()
+        img = render_sketch(np.asarray(out["mesh"]["vertices"], np.float64), np.asarray(m.faces), cfg)
+        return {k: v for k, v in out.items() if k != "mesh"} | {
+            "framing": cfg.framing, "size": int(cfg.size), "sketch_png_base64": _png_base64(to_uint8(img))}
+
     def interpolate(self, t: str, a: dict, b: dict, steps: int) -> dict:
         from garment_ops.learn.design import check_design, mesh_payload
 
