@@ -289,7 +289,7 @@ def start_service(uri: str, *, extra: tuple = (), timeout: float = 240.0):
 def service(serve_registry):
     """The real service (Ray Serve, FastAPI, the registry's @production models) on a free
     loopback port, started once for the session and shared by the modules of the
-    ``service`` group (test_serve, test_ui, test_fuzz_api: one worker runs them all, see
+    ``service`` group (test_serve, test_ui, test_ui_views, test_fuzz_api: one worker runs them all, see
     ``pytest_collection_modifyitems``). Tests that move the alias put it back before they
     end. Yields {"url", "uri", "proc", "log", ...registry}."""
     pytest.importorskip("ray")
@@ -302,7 +302,7 @@ def service(serve_registry):
 
 # ---------------------------------------------------------------- parallel workers
 
-SHARED_GROUPS = {"test_serve": "service", "test_ui": "service", "test_fuzz_api": "service"}
+SHARED_GROUPS = {"test_serve": "service", "test_ui": "service", "test_ui_views": "service", "test_fuzz_api": "service"}
 """Modules that share a session fixture run on one worker (pyproject's ``-n 2 --dist
 loadgroup``): the service is started once, not once per module or per worker."""
 

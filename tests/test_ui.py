@@ -3,7 +3,8 @@ service (the ``service`` fixture: Ray Serve, FastAPI, small skirt and kimono mod
 
 Each test opens the page as a designer would: draws a sketch with the mouse and infers a
 design, drags sliders and watches the drape change, uploads a sketch file, exports files,
-retargets, simulates, and meets an API error. Mesh changes are read from the page's test
+retargets, and meets an API error (simulating, interpolating and opening a saved design:
+test_ui_views). Mesh changes are read from the page's test
 hook (``window.__garment``: vertex count, checksum, versions), not from pixels, but every
 step also leaves a screenshot in ``$GARMENT_TEST_ARTIFACTS/ui/`` (default
 ``test-artifacts/ui/`` in the checkout, which ignores itself).
@@ -40,7 +41,7 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic"
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 ARTIFACTS = Path(os.environ.get("GARMENT_TEST_ARTIFACTS", REPO / "test-artifacts")) / "ui"
 TIMEOUT_MS = 60_000
-SIMULATION_TIMEOUT_MS = 400_000
+SIMULATION_TIMEOUT_MS = 400_000  # test_ui_views simulates
 
 expect.set_options(timeout=TIMEOUT_MS)  # the service shares two cores with the rest of the suite
 
@@ -480,26 +481,6 @@ def test_retarget(page):
     assert page.locator("#retarget-view canvas").count() == 1
     page.locator("#retarget-view").scroll_into_view_if_needed()
     shot(page, "07-retarget")
-
-
-def test_simulate(page):
-    choose_skirt(page)
-    page.click("#simulate")
-    label = page.locator("#sim-status")
-    expect(page.locator("#sim-progress")).to_be_visible()
-    expect(label).to_have_attribute("data-status", "done", timeout=SIMULATION_TIMEOUT_MS)
-    settle(page)
-    h = hook(page)
-    assert h["view"] == "simulated" and h["vertices"] > 0
-    expect(page.locator("#sim-quality")).to_be_visible()
-    assert page.locator("#sim-quality tr").count() > 0
-    shot(page, "08-simulated")
-    sim = h["checksum"]
-    page.click("#view-predicted")
-    h2 = hook(page)
-    assert h2["view"] == "predicted" and h2["checksum"] != sim
-    page.click("#view-simulated")
-    assert hook(page)["checksum"] == sim
 
 
 # ---------------------------------------------------------------- the mannequin

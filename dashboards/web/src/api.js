@@ -106,9 +106,14 @@ export const api = {
   drape: (design, signal) => request("POST", "v1/drape", { json: design, signal }),
   drapeGlb: (design) => request("POST", "v1/drape", { json: design, query: { format: "glb" }, as: "blob" }),
   pattern: (design, signal) => request("POST", "v1/pattern", { json: design, signal }),
+  /** The design's predicted drape drawn as a front sketch by the training sketches' renderer. */
+  drapeSketch: (design, signal) => request("POST", "v1/drape/sketch", { json: design, signal }),
+  /** a, b: {params, material, betas} of one type; the answer's steps run t = 0 (a) .. 1 (b). */
+  interpolate: (type, a, b, steps, signal) => request("POST", "v1/interpolate", { json: { type, a, b, steps }, signal }),
   retarget: (design, targets) => request("POST", "v1/retarget", { json: { ...design, targets } }),
   simulate: (design) => request("POST", "v1/simulate", { json: design }),
   simulation: (id) => request("GET", `v1/simulate/${encodeURIComponent(id)}`),
+  simulationGlb: (id) => request("GET", `v1/simulate/${encodeURIComponent(id)}`, { query: { format: "glb" }, as: "blob" }),
 };
 
 /**

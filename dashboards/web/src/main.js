@@ -3,8 +3,11 @@
 
 import "./style.css";
 import { activity, api, latestOnly } from "./api.js";
+import { readDesignFile } from "./designfile.js";
 import { download, objText } from "./export.js";
+import { Interpolation } from "./interpolate.js";
 import { renderQuality } from "./quality.js";
+import { wireRetarget } from "./retarget.js";
 import { Sliders } from "./sliders.js";
 import { SketchPad } from "./sketch.js";
 import { checksum, design, state, toTypedMesh } from "./state.js";
@@ -66,6 +69,10 @@ window.__garment = {
     const m = shownGarment();
     return m ? m.vertices.length / 3 : 0;
   },
+  /** The interpolation view: shown step index, step count, version, vertices(), checksum(). */
+  get interp() {
+    return interp.hook();
+  },
   ready: false,
 };
 
@@ -73,6 +80,14 @@ window.__garment = {
 
 const stage = new Stage($("viewer"));
 const retargetStage = new Stage($("retarget-view"), { spacing: 1.15 });
+const interpStage = new Stage($("interp-view"));
+const interp = new Interpolation(interpStage, {
+  current: () => designJson(),
+  schema: () => state.schema,
+  setStatus,
+  reportError,
+  onUse: (d, what) => applyDesign(d, what),
+});
 const sliders = new Sliders($("sliders"), onSlider);
 const pad = new SketchPad($("sketch-canvas"), () => {
   $("infer").disabled = false;
@@ -83,14 +98,20 @@ function shownGarment() {
   return state.predicted;
 }
 
+/** "simulated" or "predicted": which drape the 3D view (and so every mesh export) shows. */
+function shownKind() {
+  return state.view === "simulated" && state.simulated ? "simulated" : "predicted";
+}
+
 function showGarment() {
   const m = shownGarment();
   stage.setGarment(0, m);
   meshVersion++;
   const info = m ? `${m.vertices.length / 3} vertices · ${m.faces.length / 3} triangles` : "";
-  const which = state.view === "simulated" && state.simulated ? "simulated" : "predicted";
+  const which = shownKind();
   const stale = which === "simulated" && state.simulated.generation !== state.generation ? " (for an earlier design)" : "";
   $("mesh-info").textContent = m ? `${which} drape${stale} · ${info}` : "";
+  $("export-which").textContent = `OBJ and glTF export the ${which} drape${stale}, as shown.`;
 }
 
 function setView(view) {
@@ -222,6 +243,33 @@ function selectType(type) {
   requestMannequin(); // the type's model may frame sketches in its own window
 }
 
+/** Put a checked design (designfile.js's shape) on the sliders and drape it; `from` names it. */
+function applyDesign(d, from) {
+  if (d.type !== state.type) selectType(d.type);
+  state.params = { ...defaults(state.schema.types[d.type]?.params), ...d.params };
+  state.material = { ...defaults(state.schema.material), ...d.material };
+  state.betas = [...d.betas];
+  sliders.setValues("garment", state.params);
+  sliders.setValues("material", state.material);
+  sliders.setValues("body", state.betas);
+  ["garment", "material", "body"].forEach((g) => sliders.unmark(g));
+  changed({ body: true });
+  const mv = d.model_version != null && state.modelVersion != null && d.model_version !== state.modelVersion;
+  const note = mv ? ` (saved with model v${d.model_version}; this drape is model v${state.modelVersion}'s)` : "";
+  setStatus(`Opened ${from}: a ${d.type}${note}.`, "ok");
+}
+
+async function openDesign(e) {
+  const file = e.target.files && e.target.files[0];
+  e.target.value = "";
+  if (!file) return;
+  try {
+    applyDesign(await readDesignFile(file, state.schema), file.name);
+  } catch (err) {
+    reportError(err, "Open design");
+  }
+}
+
 // ---------------------------------------------------------------- pattern view
 
 function showPattern(svgText) {
@@ -310,75 +358,6 @@ function markNotRead() {
   sliders.mark("material", "not read from the sketch", `Material (stretch, bending, shear): ${why}`);
 }
 
-// ---------------------------------------------------------------- retarget
-
-/** Three preset bodies, as fractions of the betas' bound: taller/larger, smaller, another shape. */
-const PRESET_TARGETS = [
-  [0.8, 0, 0, 0, 0, 0, 0, 0, 0, 0],
-  [-0.8, 0, 0, 0, 0, 0, 0, 0, 0, 0],
-  [0, 0.8, -0.4, 0, 0, 0, 0, 0, 0, 0],
-];
-
-function presetTargets() {
-  const bound = state.schema.body?.bound ?? 1;
-  const n = state.betas.length;
-  return PRESET_TARGETS.map((b) => Array.from({ length: n }, (_, i) => Number(((b[i] ?? 0) * bound).toFixed(3))));
-}
-
-function randomTargets() {
-  const bound = state.schema.body?.bound ?? 2.5;
-  const n = state.schema.body?.n_betas ?? 10;
-  const gauss = () => Math.sqrt(-2 * Math.log(1 - Math.random())) * Math.cos(2 * Math.PI * Math.random());
-  // N(0, 1) in units of half the bound, clipped into the valid box
-  return [0, 1, 2].map(() => Array.from({ length: n }, () => Math.max(-bound, Math.min(bound, Number((0.5 * bound * gauss()).toFixed(3))))));
-}
-
-async function retarget(targets) {
-  const btn = $("retarget");
-  btn.disabled = true;
-  setStatus(`Retargeting the ${state.type} to ${targets.length} bodies…`, "busy");
-  try {
-    const r = await api.retarget(design(), targets);
-    const results = r.results || [];
-    const bodies = await Promise.all(results.map((res) => api.body(res.betas)));
-    state.retarget = results;
-    retargetStage.setCount(results.length);
-    results.forEach((res, i) => {
-      retargetStage.setBody(i, toTypedMesh(bodies[i].mesh));
-      retargetStage.setGarment(i, toTypedMesh(res.mesh));
-    });
-    retargetStage.frame();
-    const list = $("retarget-results");
-    list.replaceChildren(
-      ...results.map((res, i) => {
-        const li = document.createElement("li");
-        li.dataset.testid = `retarget-result-${i}`;
-        const d = Number(res.style_distance);
-        const n = Number(res.naive_style_distance);
-        const big = res.betas
-          .map((b, k) => [k, b])
-          .filter(([, b]) => Math.abs(b) >= 0.2 * (state.schema.body?.bound ?? 1))
-          .map(([k, b]) => `β${k} ${b > 0 ? "+" : ""}${b.toFixed(2)}`)
-          .join(", ");
-        const better = Number.isFinite(d) && Number.isFinite(n) ? (d <= n ? "keeps the style better than" : "keeps the style less well than") : "vs";
-        const head = document.createElement("strong");
-        head.textContent = `Body ${i + 1}`;
-        const span = document.createElement("span");
-        const f = (x) => (Number.isFinite(x) ? (Math.abs(x) < 1e-3 && x !== 0 ? x.toExponential(1) : x.toFixed(3)) : "–");
-        span.textContent = ` (${big || "mean body"}): style distance ${f(d)} ${better} copying the parameters (${f(n)})`;
-        li.append(head, span);
-        return li;
-      }),
-    );
-    $("retarget-hint").hidden = results.length > 0;
-    setStatus(`Retargeted to ${results.length} bodies (left to right as listed).`, "ok");
-  } catch (err) {
-    reportError(err, "Retarget");
-  } finally {
-    btn.disabled = false;
-  }
-}
-
 // ---------------------------------------------------------------- simulate
 
 let simToken = 0;
@@ -391,6 +370,7 @@ function showQuality(q) {
 async function simulate() {
   const token = ++simToken;
   const gen = state.generation;
+  const submitted = designJson();
   const btn = $("simulate");
   const prog = $("sim-progress");
   const label = $("sim-status");
@@ -410,7 +390,7 @@ async function simulate() {
       label.textContent = `${s.status}${t}`;
       label.dataset.status = s.status;
       if (s.status === "done") {
-        state.simulated = { mesh: toTypedMesh(s.mesh), quality: s.quality || {}, generation: gen, id };
+        state.simulated = { mesh: toTypedMesh(s.mesh), quality: s.quality || {}, generation: gen, id, design: submitted };
         prog.value = 1;
         prog.max = 1;
         $("view-simulated").disabled = false;
@@ -456,10 +436,10 @@ async function currentPattern() {
   return state.pattern;
 }
 
-async function exporting(what, fn) {
+async function exporting(what, fn, which = "") {
   try {
     await fn();
-    setStatus(`Exported ${what}.`, "ok");
+    setStatus(`Exported ${which ? `the ${which} drape as ` : ""}${what}.`, "ok");
   } catch (err) {
     reportError(err, `Export ${what}`);
   }
@@ -470,13 +450,18 @@ function wireExports() {
     exporting("OBJ", async () => {
       const m = shownGarment();
       if (!m) throw new Error("there is no garment to export yet");
-      const which = state.view === "simulated" && state.simulated ? "simulated" : "predicted";
-      const header = `garment-ops ${which} ${state.type} drape\ndesign ${JSON.stringify(designJson())}`;
-      download(objText(m, header), `${state.type}-${which}.obj`, "text/plain");
-    }),
+      const which = shownKind();
+      const d = which === "simulated" ? state.simulated.design : designJson();
+      const header = `garment-ops ${which} ${d.type} drape\ndesign ${JSON.stringify(d)}`;
+      download(objText(m, header), `${d.type}-${which}.obj`, "text/plain");
+    }, shownKind()),
   );
   $("export-glb").addEventListener("click", () =>
-    exporting("glTF", async () => download(await api.drapeGlb(design()), `${state.type}-predicted.glb`, "model/gltf-binary")),
+    exporting("glTF", async () => {
+      const sim = shownKind() === "simulated" ? state.simulated : null;
+      const data = sim ? await api.simulationGlb(sim.id) : await api.drapeGlb(design());
+      download(data, `${sim ? sim.design.type : state.type}-${sim ? "simulated" : "predicted"}.glb`, "model/gltf-binary");
+    }, shownKind()),
   );
   $("export-svg").addEventListener("click", () =>
     exporting("SVG", async () => download((await currentPattern()).svg, `${state.type}-pattern.svg`, "image/svg+xml")),
@@ -495,6 +480,7 @@ function applyFabric() {
   const t = state.texture;
   stage.setFabric(fabricTexture(t.name, t.tileCm), t.color);
   retargetStage.setFabric(fabricTexture(t.name, t.tileCm), t.color);
+  interpStage.setFabric(fabricTexture(t.name, t.tileCm), t.color);
   document.querySelectorAll("#textures button").forEach((b) => {
     b.classList.toggle("active", b.dataset.texture === t.name);
     b.setAttribute("aria-checked", String(b.dataset.texture === t.name));
@@ -552,9 +538,9 @@ function wire() {
   $("view-simulated").addEventListener("click", () => setView("simulated"));
   $("show-body").addEventListener("change", (e) => stage.showBodies(e.target.checked));
   $("reset-view").addEventListener("click", () => stage.frame());
-  $("retarget").addEventListener("click", () => retarget(presetTargets()));
-  $("retarget-shuffle").addEventListener("click", () => retarget(randomTargets()));
+  wireRetarget(retargetStage, { setStatus, reportError });
   $("simulate").addEventListener("click", simulate);
+  $("open-design").addEventListener("change", openDesign);
   wireExports();
   wireFabric();
 }

@@ -206,7 +206,12 @@ export class Stage {
     const box = new Box3();
     this.figures.forEach((f) => f.body && box.expandByObject(f.body));
     this.figures.forEach((f) => f.garment && f.garment.visible && box.expandByObject(f.garment));
-    if (box.isEmpty()) return;
+    this.frameBox(box);
+  }
+
+  /** Point the camera, from the front, at a Box3 (world metres), e.g. all the meshes a view will show. */
+  frameBox(box) {
+    if (!this.ok || box.isEmpty()) return;
     const c = box.getCenter(new Vector3());
     const size = box.getSize(new Vector3());
     const fov = (this.camera.fov * Math.PI) / 180;
