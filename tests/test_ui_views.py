@@ -61,10 +61,10 @@ def glb_positions(data: bytes) -> np.ndarray:
 # ---------------------------------------------------------------- interpolation
 
 
-def test_interpolation_between_two_designs(page):
-    """A short skirt on one body and a long, flared one on another: both ends drawn as
-    sketches, the slider's ends show A's and B's drapes, and the shown mesh moves from A to
-    B monotonically along the way, without a request per move."""
+def test_interpolation_between_two_designs(page, tmp_path):
+    """A short skirt on one body (A = current) and a long, flared one on another (B from a
+    saved file): both ends drawn as sketches, the slider's ends show A's and B's drapes, and
+    the shown mesh moves from A to B monotonically along the way, without a request per move."""
     choose_skirt(page)
     set_slider(page, "garment", "length", 0.1)
     set_slider(page, "garment", "flare", 0.2)
@@ -75,11 +75,13 @@ def test_interpolation_between_two_designs(page):
     set_slider(page, "garment", "flare", 0.8)
     set_slider(page, "body", "beta0", 0.75)
     settle(page)
-    page.click("#interp-set-b")
     b = page.evaluate(DESIGN_OF_PAGE)
+    (tmp_path / "long.json").write_text(json.dumps(b))
+    page.set_input_files("#interp-file-b", str(tmp_path / "long.json"))
     page.wait_for_function("() => window.__garment.interp.count > 0")
     settle(page)
     assert page.get_attribute("#status", "data-kind") == "ok", page.text_content("#status")
+    assert "current design" in page.text_content("#interp-label-a") and "long.json" in page.text_content("#interp-label-b")
     for w in ("a", "b"):  # each end drawn as a sketch: a decoded image with dark lines
         expect(page.locator(f"#interp-sketch-{w}")).to_be_visible()
         assert page.evaluate(f"() => document.getElementById('interp-sketch-{w}').naturalWidth") > 0
@@ -144,7 +146,9 @@ def test_open_a_saved_design_and_refuse_a_bad_one(page, tmp_path):
     settle(page)
     assert hook(page)["type"] == "kimono"
 
+    shown = hook(page)["meshVersion"]
     page.set_input_files("#open-design", str(path))
+    page.wait_for_function(f"() => window.__garment.meshVersion > {shown}")  # the file is read and draped
     settle(page)
     h = hook(page)
     assert h["errors"] == [] and h["type"] == "skirt" and page.input_value("#type") == "skirt"

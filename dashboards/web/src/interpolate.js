@@ -10,7 +10,7 @@
 
 import { Box3, Vector3 } from "three";
 
-import { api } from "./api.js";
+import { activity, api } from "./api.js";
 import { readDesignFile } from "./designfile.js";
 import { checksum, toTypedMesh } from "./state.js";
 
@@ -22,6 +22,23 @@ const part = (d) => ({ params: d.params, material: d.material, betas: d.betas })
 /** Bodies closer than this (every beta, in σ; well under a millimetre of skin) are shown as one. */
 const BODY_SNAP = 0.05;
 const short = (v) => String(Number(Number(v).toPrecision(3)));
+
+/** The figure of one end (w = "a" | "b"): its sketch, caption, "= current" and "from file…". */
+function buildEnd(w) {
+  const W = w.toUpperCase();
+  const el = (tag, props = {}, ...kids) => {
+    const e = Object.assign(document.createElement(tag), props);
+    if (props.testid) e.dataset.testid = props.testid;
+    e.append(...kids);
+    return e;
+  };
+  const img = el("img", { id: `interp-sketch-${w}`, testid: `interp-sketch-${w}`, alt: `design ${W} drawn as a sketch`, hidden: true });
+  const cap = el("figcaption", { id: `interp-label-${w}`, className: "muted" }, `${W}: not set`);
+  const set = el("button", { id: `interp-set-${w}`, testid: `interp-set-${w}`, type: "button", title: `Design ${W} is the design on the sliders now` }, `${W} = current`);
+  const file = el("input", { id: `interp-file-${w}`, testid: `interp-file-${w}`, type: "file", accept: ".json,application/json" });
+  const pick = el("label", { className: "button file-button", title: `Design ${W} from a saved design JSON` }, `${W} from file…`, file);
+  $(`interp-end-${w}`).replaceChildren(img, cap, el("div", { className: "tools" }, set, pick));
+}
 
 export class Interpolation {
   /**
@@ -46,15 +63,19 @@ export class Interpolation {
     this.slider.max = String(STEPS - 1);
     this.slider.addEventListener("input", () => this.show(Number(this.slider.value)));
     for (const w of ["a", "b"]) {
+      buildEnd(w);
       $(`interp-set-${w}`).addEventListener("click", () => this.setEnd(w, this.current(), "the current design"));
       $(`interp-file-${w}`).addEventListener("change", async (e) => {
         const file = e.target.files && e.target.files[0];
         e.target.value = "";
         if (!file) return;
+        activity.inflight++; // the page is settled once the file is read and its requests are out
         try {
           this.setEnd(w, await readDesignFile(file, this.schema()), file.name);
         } catch (err) {
           this.reportError(err, `Interpolate: ${w.toUpperCase()} from a file`);
+        } finally {
+          activity.inflight--;
         }
       });
     }
@@ -66,6 +87,10 @@ export class Interpolation {
 
   /** Set end `w` ("a" | "b") to a design; `from` says where it came from (for the caption). */
   setEnd(w, d, from) {
+    if (!d.type) {
+      this.setStatus("Interpolate: the page has not loaded the garment types yet.", "error");
+      return;
+    }
     this.ends[w] = { type: d.type, params: { ...d.params }, material: { ...d.material }, betas: [...d.betas] };
     const specs = this.schema()?.types?.[d.type]?.params || [];
     const summary = specs.map((s) => `${s.name.replaceAll("_", " ")} ${short(d.params[s.name])}`).join(" · ");

@@ -1,5 +1,5 @@
-// The designers' page: wires the panels (sketch, 3D view, sliders, pattern, retarget,
-// simulate, export) to the state in state.js and the service through api.js.
+// The designers' page: wires the panels (sketch, 3D view, sliders, pattern, retarget, simulate,
+// export, open a design, between two designs) to the state in state.js and the service through api.js.
 
 import "./style.css";
 import { activity, api, latestOnly } from "./api.js";
@@ -263,10 +263,13 @@ async function openDesign(e) {
   const file = e.target.files && e.target.files[0];
   e.target.value = "";
   if (!file) return;
+  activity.inflight++; // settled only once the file is read and its drape asked for
   try {
     applyDesign(await readDesignFile(file, state.schema), file.name);
   } catch (err) {
     reportError(err, "Open design");
+  } finally {
+    activity.inflight--;
   }
 }
 
