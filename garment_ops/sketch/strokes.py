@@ -149,12 +149,16 @@ def _decimate(points: np.ndarray, spacing: float) -> np.ndarray:
     """Indices of points about ``spacing`` px apart along a polyline (ends kept)."""
     if len(points) <= 2:
         return np.arange(len(points))
-    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    d = np.diff(points, axis=0)
+    arc = np.empty(len(points))
+    arc[0] = 0.0
+    np.cumsum(np.sqrt(np.add.reduce(d * d, axis=1)), out=arc[1:])  # np.linalg.norm's arithmetic
     bins = np.floor(arc / spacing).astype(np.int64)
-    first = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
-    if first[-1] != len(points) - 1:
-        first = np.r_[first, len(points) - 1]
-    return first
+    new_bin = np.empty(len(points), dtype=bool)
+    new_bin[0] = True
+    np.not_equal(bins[1:], bins[:-1], out=new_bin[1:])
+    new_bin[-1] = True  # the last point is always kept
+    return np.flatnonzero(new_bin)
 
 
 def _polyline(draw: ImageDraw.ImageDraw, p: np.ndarray, width: float) -> None:
@@ -162,6 +166,7 @@ def _polyline(draw: ImageDraw.ImageDraw, p: np.ndarray, width: float) -> None:
     if width < 1.0:
         width, r = 1.0, 0.5
     if len(p) >= 2:
-        draw.line([tuple(q) for q in p.tolist()], fill=0, width=int(round(width)), joint="curve")
-    for q in (p[0], p[-1]):
-        draw.ellipse([q[0] - r, q[1] - r, q[0] + r, q[1] + r], fill=0)
+        draw.line(p.ravel().tolist(), fill=0, width=int(round(width)), joint="curve")
+    (x0, y0), (x1, y1) = p[0].tolist(), p[-1].tolist()
+    draw.ellipse([x0 - r, y0 - r, x0 + r, y0 + r], fill=0)
+    draw.ellipse([x1 - r, y1 - r, x1 + r, y1 + r], fill=0)

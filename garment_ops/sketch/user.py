@@ -23,7 +23,7 @@ from .contours import chain
 from .io import SketchImageError, open_image
 from .strokes import Stroke, draw_strokes, fit_strokes, stroke_length
 
-__all__ = ["canvas_strokes", "ink_map", "normalize_user_sketch", "skeleton_strokes"]
+__all__ = ["canvas_strokes", "ink_map", "normalize_user_sketch", "skeleton_strokes", "smooth_polylines"]
 
 MAX_SIDE = 1024
 """Larger inputs are reduced (keeping every stroke pixel) before thinning."""
@@ -38,39 +38,59 @@ MAX_INPUT_SIDE = 2048
 
 
 def _to_rgb_alpha(image, max_side: int = MAX_INPUT_SIDE) -> tuple[np.ndarray, np.ndarray | None]:
-    """(h, w, 3) float in [0, 1] and an optional (h, w) alpha in [0, 1]."""
+    """(h, w, c) float32 colour in [0, 1] and an optional (h, w) alpha in [0, 1].
+
+    c is 3, or 1 where the three colour channels are equal (a greyscale drawing, a canvas
+    of black strokes): every step after this treats the channels alike and takes their
+    maximum, so one channel gives the same result at a third of the cost."""
     from PIL import Image
 
     if isinstance(image, (str, Path)):
         image = open_image(image)
     if isinstance(image, Image.Image):
         has_alpha = image.mode in ("RGBA", "LA", "PA") or (image.mode == "P" and "transparency" in image.info)
-        im = image.convert("RGBA" if has_alpha else "RGB")
+        if image.mode in ("L", "LA"):
+            im = image  # a grey image is RGB with three equal channels: keep one
+        else:
+            im = image.convert("RGBA" if has_alpha else "RGB")
         factor = int(np.ceil(max(im.size) / max_side))
         if factor > 1:  # a box filter keeps thin strokes as fainter lines
             im = im.reduce(factor)
-        a = np.asarray(im, dtype=np.float32) / 255.0
+        a = np.asarray(im)
+        if a.ndim == 2:
+            a = a[..., None]
+        a = _one_channel_if_grey(a, has_alpha).astype(np.float32) / 255.0
     else:
         a = np.asarray(image)
         if a.dtype == np.uint8:
             a = a.astype(np.float32) / 255.0
         a = a.astype(np.float32)
         if a.ndim == 2:
-            a = np.repeat(a[..., None], 3, axis=2)
-        if a.ndim != 3 or a.shape[2] not in (3, 4):
-            raise SketchImageError(f"an image array must be (h, w), (h, w, 3) or (h, w, 4), got {a.shape}")
+            a = a[..., None]
+        if a.ndim != 3 or a.shape[2] not in (1, 3, 4) or (a.shape[2] == 1 and np.asarray(image).ndim == 3):
+            raise SketchImageError(f"an image array must be (h, w), (h, w, 3) or (h, w, 4), got {np.shape(image)}")
         factor = int(np.ceil(max(a.shape[:2]) / max_side))
         if factor > 1:
             h2, w2 = a.shape[0] // factor * factor, a.shape[1] // factor * factor
             a = a[:h2, :w2].reshape(h2 // factor, factor, w2 // factor, factor, -1).mean(axis=(1, 3))
         has_alpha = a.shape[2] == 4
+        a = _one_channel_if_grey(a, has_alpha)
     if a.shape[0] < 8 or a.shape[1] < 8:
         raise SketchImageError(f"the image is too small ({a.shape[1]}x{a.shape[0]} px)")
     if not np.all(np.isfinite(a)):
         raise SketchImageError("the image contains NaN or infinite values")
     if has_alpha:
-        return a[..., :3], a[..., 3]
-    return a[..., :3], None
+        return a[..., :-1], a[..., -1]
+    return a, None
+
+
+def _one_channel_if_grey(a: np.ndarray, has_alpha: bool) -> np.ndarray:
+    """(h, w, k) colour (+ alpha last when ``has_alpha``) -> the same with the colour cut
+    to one channel when all colour channels are equal."""
+    nc = a.shape[2] - int(has_alpha)
+    if nc == 3 and np.array_equal(a[..., 0], a[..., 1]) and np.array_equal(a[..., 1], a[..., 2]):
+        return a[..., [0, 3]] if has_alpha else a[..., :1]
+    return a
 
 
 def ink_map(image, max_side: int = MAX_INPUT_SIDE) -> np.ndarray:
@@ -91,10 +111,10 @@ def ink_map(image, max_side: int = MAX_INPUT_SIDE) -> np.ndarray:
             return alpha.astype(np.float32)
         white = np.ones_like(rgb)
         rgb = rgb * alpha[..., None] + white * (1.0 - alpha[..., None])
-    h, w = rgb.shape[:2]
+    h, w, c = rgb.shape
     m = max(1, min(h, w) // 50)
     border = np.concatenate(
-        [rgb[:m].reshape(-1, 3), rgb[-m:].reshape(-1, 3), rgb[:, :m].reshape(-1, 3), rgb[:, -m:].reshape(-1, 3)]
+        [rgb[:m].reshape(-1, c), rgb[-m:].reshape(-1, c), rgb[:, :m].reshape(-1, c), rgb[:, -m:].reshape(-1, c)]
     )
     bg = np.median(border, axis=0)
     strength = _channel_max_abs(rgb - bg)
@@ -105,41 +125,60 @@ def ink_map(image, max_side: int = MAX_INPUT_SIDE) -> np.ndarray:
 
 
 def _channel_max_abs(d: np.ndarray) -> np.ndarray:
-    """max over the last axis of |d| for (h, w, 3): the same as ``np.abs(d).max(axis=2)``,
-    several times faster (numpy's reduction over a short last axis is slow)."""
+    """max over the last axis of |d| for (h, w, c), c = 1 or 3: the same as
+    ``np.abs(d).max(axis=-1)``, several times faster (numpy's reduction over a short last
+    axis is slow)."""
     a = np.abs(d)
+    if a.shape[-1] == 1:
+        return a[..., 0]
     return np.maximum(np.maximum(a[..., 0], a[..., 1]), a[..., 2])
 
 
 def _background_field(rgb: np.ndarray, strength: np.ndarray) -> np.ndarray | None:
-    """A quadratic colour field (h, w, 3) fitted to paper-like pixels, or None."""
-    h, w = strength.shape
+    """A quadratic colour field (h, w, c) fitted to paper-like pixels, or None.
+
+    Fitted on every ``step``-th pixel of every ``step``-th row (about 96 x 96 samples), by
+    least squares through the normal equations (6 unknowns per channel), twice, keeping
+    the samples within 4 median absolute residuals of the first fit."""
+    h, w, c = rgb.shape
     step = max(1, int(max(h, w) // 96))
-    ys, xs = np.mgrid[0:h:step, 0:w:step]
-    sub_rgb = rgb[ys, xs].reshape(-1, 3)
-    sub_s = strength[ys, xs].ravel()
-    u = (xs.ravel() / max(w - 1, 1)) * 2 - 1
-    v = (ys.ravel() / max(h - 1, 1)) * 2 - 1
+    sub_rgb = rgb[::step, ::step].reshape(-1, c)
+    sub_s = strength[::step, ::step].ravel()
+    uu = (np.arange(0, w, step) / max(w - 1, 1)) * 2 - 1
+    vv = (np.arange(0, h, step) / max(h - 1, 1)) * 2 - 1
+    u = np.broadcast_to(uu[None, :], (len(vv), len(uu))).ravel()
+    v = np.broadcast_to(vv[:, None], (len(vv), len(uu))).ravel()
     basis = np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], axis=1)
     keep = sub_s <= np.percentile(sub_s, 60)  # ink is at most a quarter of the page
     if keep.sum() < 20:
         return None
     for _ in range(2):
-        coef, *_ = np.linalg.lstsq(basis[keep], sub_rgb[keep], rcond=None)
-        res = np.max(np.abs(sub_rgb - basis @ coef), axis=1)
+        coef = _least_squares(basis[keep], sub_rgb[keep])
+        res = _channel_max_abs(sub_rgb - basis @ coef)
         mad = np.median(res[keep]) + 1e-3
         keep = res < 4.0 * mad + 0.02
         if keep.sum() < 20:
             return None
     uu = (np.arange(w) / max(w - 1, 1)) * 2 - 1
     vv = (np.arange(h) / max(h - 1, 1)) * 2 - 1
-    out = np.empty((h, w, 3), dtype=np.float32)
-    for c in range(3):
-        k = coef[:, c]
+    out = np.empty((h, w, c), dtype=np.float32)
+    for ch in range(c):
+        k = coef[:, ch]
         row = (k[0] + k[1] * uu + k[3] * uu * uu).astype(np.float32)
-        out[..., c] = row[None, :] + ((k[2] + k[5] * vv) * vv).astype(np.float32)[:, None]
-        out[..., c] += (k[4] * vv).astype(np.float32)[:, None] * uu.astype(np.float32)[None, :]
+        out[..., ch] = row[None, :] + ((k[2] + k[5] * vv) * vv).astype(np.float32)[:, None]
+        out[..., ch] += (k[4] * vv).astype(np.float32)[:, None] * uu.astype(np.float32)[None, :]
     return out
+
+
+def _least_squares(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """argmin_x |a x - b| for (n, 6) a and (n, c) b through the normal equations (a few
+    times faster than ``np.linalg.lstsq``; the same to ~1e-12 on this well-conditioned
+    basis), falling back to lstsq when the samples do not pin the quadratic down."""
+    a64, b64 = a.astype(np.float64), b.astype(np.float64)
+    g = a64.T @ a64
+    if np.linalg.cond(g) < 1e8:
+        return np.linalg.solve(g, a64.T @ b64)
+    return np.linalg.lstsq(a, b, rcond=None)[0]
 
 
 def _binarize(strength: np.ndarray) -> np.ndarray:
@@ -159,13 +198,12 @@ def _binarize(strength: np.ndarray) -> np.ndarray:
     return ink
 
 
-def _check_line_drawing(ink: np.ndarray, skel: np.ndarray) -> None:
-    from scipy.ndimage import label
-
-    lab, n = label(ink, structure=np.ones((3, 3)))
+def _check_line_drawing(ink: np.ndarray, skel: np.ndarray, sizes: np.ndarray) -> None:
+    """Raise unless ``ink`` (h, w) bool, thinned to ``skel``, is a line drawing;
+    ``sizes``: the pixel count of each 8-connected piece of ``ink``."""
+    n = len(sizes)
     if n == 0 or skel.sum() == 0:
         raise SketchImageError("no strokes found: the image is empty")
-    sizes = np.bincount(lab.ravel())[1:]
     specks = int(np.sum(sizes <= 4))
     if n > 300 and specks > 0.5 * n:
         raise SketchImageError(
@@ -207,17 +245,17 @@ def skeleton_strokes(ink: np.ndarray, min_speck_px: int = 3) -> list[Stroke]:
     Specks of ink with at most ``min_speck_px`` pixels are ignored (scanner or
     JPEG noise). Points are (col, row) of pixel centres, row 0 at the top.
     """
-    from scipy.ndimage import gaussian_filter1d, label
+    from scipy.ndimage import label
     from skimage.morphology import skeletonize
 
     lab, n = label(ink, structure=np.ones((3, 3)))
-    if n:
-        sizes = np.bincount(lab.ravel())
-        small = sizes <= min_speck_px
-        small[0] = False
+    sizes = np.bincount(lab.ravel(), minlength=n + 1)
+    small = sizes <= min_speck_px
+    small[0] = False
+    if small.any():
         ink = ink & ~small[lab]
     skel = skeletonize(ink)
-    _check_line_drawing(ink, skel)
+    _check_line_drawing(ink, skel, sizes[1:][~small[1:]])  # the pieces left: those of the cleaned ink
     h, w = skel.shape
     rr, cc = np.nonzero(skel)
     idx = np.full(skel.shape, -1, dtype=np.int64)
@@ -248,22 +286,59 @@ def skeleton_strokes(ink: np.ndarray, min_speck_px: int = 3) -> list[Stroke]:
     # Spurs: short branches from a junction to a free end, left by thinning
     # thick or ragged strokes. Shorter than about one stroke width: dropped.
     spur = 1.5 * float(ink.sum()) / max(len(rr), 1) + 2.0
-    strokes = []
+    lines, closed = [], []
+    a_l, b_l, deg_l = a.tolist(), b.tolist(), deg.tolist()
     for segs, fwd in chain(a, b):
-        nodes = [a[s] if f else b[s] for s, f in zip(segs, fwd)]
-        nodes.append(b[segs[-1]] if fwd[-1] else a[segs[-1]])
-        d0, d1 = deg[nodes[0]], deg[nodes[-1]]
+        nodes = [a_l[s] if f else b_l[s] for s, f in zip(segs, fwd)]
+        nodes.append(b_l[segs[-1]] if fwd[-1] else a_l[segs[-1]])
+        d0, d1 = deg_l[nodes[0]], deg_l[nodes[-1]]
         q = pts[nodes]
         if ((d0 == 1 and d1 >= 3) or (d1 == 1 and d0 >= 3)) and stroke_length(q) < spur:
             continue
-        if len(q) >= 5:  # soften the pixel staircase of the skeleton
-            closed = nodes[0] == nodes[-1]
-            q = gaussian_filter1d(q, 1.0, axis=0, mode="wrap" if closed else "nearest")
-        strokes.append(Stroke(q, "user"))
+        lines.append(q)
+        closed.append(nodes[0] == nodes[-1])
+    # soften the pixel staircase of the skeleton (lines of 5 points or more)
+    strokes = [Stroke(q, "user") for q in smooth_polylines(lines, closed, 1.0, min_points=5)]
     # Isolated single skeleton pixels (dots) become one-point strokes.
     lonely = np.flatnonzero(deg == 0)
     strokes.extend(Stroke(pts[[i]], "user") for i in lonely.tolist())
     return strokes
+
+
+def smooth_polylines(lines: list[np.ndarray], closed: list[bool], sigma: float, min_points: int = 1) -> list[np.ndarray]:
+    """Gaussian smoothing of many polylines at once, each along its own length: the same
+    as ``scipy.ndimage.gaussian_filter1d(q, sigma, axis=0, mode="wrap" if closed else
+    "nearest")`` on each (m, d) polyline q (equal to the last bit: the same kernel, summed
+    in the same order), in one vectorised pass. Lines of fewer than ``min_points`` points
+    are returned as they are."""
+    out = list(lines)
+    todo = [i for i, q in enumerate(lines) if len(q) >= min_points and len(q) > 0]
+    if not todo:
+        return out
+    radius = int(4.0 * float(sigma) + 0.5)  # scipy's truncate=4.0
+    x = np.arange(-radius, radius + 1)
+    phi = np.exp(-0.5 / (float(sigma) * float(sigma)) * x**2)
+    phi = phi / phi.sum()
+    lens = np.array([len(lines[i]) for i in todo])
+    starts = np.concatenate([[0], np.cumsum(lens)[:-1]])
+    pts = np.concatenate([np.asarray(lines[i], np.float64) for i in todo])
+    n = len(pts)
+    length = np.repeat(lens, lens)
+    first = np.repeat(starts, lens)
+    pos = np.arange(n) - first
+    wrap = np.repeat(np.array([closed[i] for i in todo], bool), lens)
+
+    def at(k: int) -> np.ndarray:  # the point k steps along each point's own line
+        j = pos + k
+        j = np.where(wrap, np.mod(j, length), np.clip(j, 0, length - 1))
+        return pts[first + j]
+
+    acc = pts * phi[radius]
+    for k in range(radius, 0, -1):  # scipy's symmetric-kernel order: outermost pair first
+        acc = acc + (at(-k) + at(k)) * phi[radius + k]
+    for i, s, m in zip(todo, starts.tolist(), lens.tolist()):
+        out[i] = acc[s : s + m]
+    return out
 
 
 def normalize_user_sketch(image, config: SketchConfig = SketchConfig(), max_side: int = MAX_INPUT_SIDE,
