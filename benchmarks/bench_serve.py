@@ -3,10 +3,16 @@ endpoint; requests/s, p50 / p99 latency and errors.
 
     .venv/bin/python benchmarks/bench_serve.py --url http://127.0.0.1:8000/            # a running service
     .venv/bin/python benchmarks/bench_serve.py --mlflow-uri sqlite:////abs/mlflow.db   # starts garment serve
+    .venv/bin/python benchmarks/bench_serve.py --mlflow-uri ... --alias candidate --budget  # the time budget
 
 Sketch uploads are distinct drawings (the store's drapes drawn at 512 px, as a canvas would
-send them), so nothing is answered from a cache. Targets on a 2-core machine: /v1/sketch
-p50 < 50 ms and p99 < 150 ms at 8 clients, /v1/drape p50 < 20 ms, no errors.
+send them), so nothing is answered from a cache. With ``--mlflow-uri`` the same models are
+also loaded in this process: the table then starts with the CPU ms of one sketch query in
+process, and every run times one scikit-image HOG of a 224 px sketch (the unit of issue 21's
+targets). ``--budget`` prints what each part of one sketch and one drape query costs, in
+process and over HTTP (:mod:`serve_budget`). Targets (issue 21, 2-core machine): sketch
+<= 10 ms CPU in process, one client p50 <= 3 HOG, 8 clients p50 <= 100 ms and p99 <= 300 ms;
+drape one client p50 <= 1 HOG, 8 clients >= 119 requests/s; no errors.
 """
 
 from __future__ import annotations
@@ -101,12 +107,57 @@ def load(url: str, make_request, clients: int, seconds: float) -> dict:
             "p99_ms": float(np.percentile(a, 99)), "errors": len(errors), "error_kinds": sorted(set(errors))[:5]}
 
 
-def start_service(uri: str, port: int, replicas: str = "1") -> tuple[subprocess.Popen, str]:
+def skimage_hog_ms(repeats: int = 30) -> float:
+    """Median ms of one ``skimage.feature.hog`` of a 224 px sketch (the issue's unit of time)."""
+    from garment_ops.sketch import SketchConfig, render_sketch
+    from garment_ops.sketch.hog import hog_descriptor_skimage
+    from garment_ops.sketch.shapes import skirt
+
+    v, f = skirt(seed=0)
+    img = render_sketch(v, f, SketchConfig(size=224, framing="fit"))
+    hog_descriptor_skimage(img)
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        hog_descriptor_skimage(img)
+        ts.append(time.perf_counter() - t0)
+    return 1e3 * float(np.median(ts))
+
+
+def local_service(uri: str, alias: str, garment_type: str):
+    """The service's models loaded in this process (no Ray, no alias watch)."""
+    from workflows.serve.config import ServeConfig
+    from workflows.serve.service import DesignService
+
+    return DesignService(ServeConfig.from_dict({"mlflow_uri": uri, "alias": alias, "types": [garment_type],
+                                                "reload_interval_s": 0.0}))
+
+
+def in_process_sketch_ms(service, garment_type: str, pngs: list[bytes]) -> tuple[float, float]:
+    """Median (CPU ms, wall ms) of one whole sketch query in this process: decode, the
+    service's ``sketch`` and the JSON of its answer."""
+    import orjson
+
+    from garment_ops.sketch.io import open_image_bytes
+
+    cpu, wall = [], []
+    for k in range(len(pngs) + 2):
+        png = pngs[k % len(pngs)]
+        c0, t0 = time.thread_time(), time.perf_counter()
+        out, _ = service.sketch(garment_type, open_image_bytes(png, "the sketch"))
+        orjson.dumps(out, option=orjson.OPT_SERIALIZE_NUMPY)
+        if k >= 2:
+            cpu.append(time.thread_time() - c0)
+            wall.append(time.perf_counter() - t0)
+    return 1e3 * float(np.median(cpu)), 1e3 * float(np.median(wall))
+
+
+def start_service(uri: str, port: int, replicas: str = "1", alias: str = "production") -> tuple[subprocess.Popen, str]:
     tmp = tempfile.mkdtemp(prefix="gbench", dir="/tmp")
     env = {**os.environ, "TMPDIR": tmp, "RAY_TMPDIR": tmp, "RAY_USAGE_STATS_ENABLED": "0", "PYTHONPATH": str(REPO)}
     env.pop("RAY_ADDRESS", None)
     proc = subprocess.Popen([sys.executable, "-m", "garment_ops.cli", "serve", "--mlflow-uri", uri, "--port", str(port),
-                             "--replicas", replicas],
+                             "--replicas", replicas, "--alias", alias],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     url = f"http://127.0.0.1:{port}/"
     t0 = time.monotonic()
@@ -134,15 +185,21 @@ def main(argv=None) -> int:
     p.add_argument("--clients", default="1,8", help="comma-separated client counts")
     p.add_argument("--seconds", type=float, default=15.0)
     p.add_argument("--endpoints", default="drape,sketch,body,interpolate")
+    p.add_argument("--alias", default="production", help="registry alias of the models (with --mlflow-uri)")
+    p.add_argument("--budget", action="store_true", help="the time budget of one sketch and one drape query, part by part")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     proc = None
     if not a.url:
         if not a.mlflow_uri:
             p.error("give --url of a running service or --mlflow-uri to start one")
-        proc, a.url = start_service(a.mlflow_uri, a.port, a.replicas)
+        proc, a.url = start_service(a.mlflow_uri, a.port, a.replicas, a.alias)
     url = a.url if a.url.endswith("/") else a.url + "/"
     try:
+        if a.budget:
+            if not a.mlflow_uri:
+                p.error("--budget loads the models in process too: give --mlflow-uri (and --alias)")
+            return budget(a, url)
         types = json.loads(urllib.request.urlopen(url + "v1/types", timeout=30).read())["types"][a.type]["params"]
         rng = random.Random(0)
         parts = [{"params": {s["name"]: rng.uniform(s["low"], s["high"]) for s in types},
@@ -150,7 +207,8 @@ def main(argv=None) -> int:
         designs = [json.dumps({"type": a.type, **d}).encode() for d in parts]
         interp = [json.dumps({"type": a.type, "a": parts[i], "b": parts[i + 1], "steps": 8}).encode()
                   for i in range(0, 62, 2)]
-        uploads = [multipart(png) for png in sketches(a.store, a.type, 32)]
+        pngs = sketches(a.store, a.type, 32)
+        uploads = [multipart(png) for png in pngs]
         bodies = [json.dumps({"betas": [rng.uniform(-1, 1) for _ in range(10)]}).encode() for _ in range(8)]
         make = {
             "drape": lambda i: ("POST", "/v1/drape", designs[i % len(designs)], "application/json"),
@@ -159,17 +217,29 @@ def main(argv=None) -> int:
             "interpolate": lambda i: ("POST", "/v1/interpolate", interp[i % len(interp)], "application/json"),
         }
         rows = []
+        hog_ms = skimage_hog_ms()
+        head = {"skimage_hog_224_ms": hog_ms}
+        if a.mlflow_uri:
+            svc = local_service(a.mlflow_uri, a.alias, a.type)
+            head["sketch_in_process_cpu_ms"], head["sketch_in_process_wall_ms"] = in_process_sketch_ms(
+                svc, a.type, pngs[:16])
+            svc.close()
+        if not a.json:
+            print(f"one scikit-image HOG of a 224 px sketch: {hog_ms:.2f} ms"
+                  + (f"; one sketch query in process: {head['sketch_in_process_cpu_ms']:.1f} ms CPU "
+                     f"({head['sketch_in_process_wall_ms']:.1f} ms wall)" if "sketch_in_process_cpu_ms" in head else ""),
+                  flush=True)
         for ep in a.endpoints.split(","):
             for c in (int(x) for x in a.clients.split(",")):
                 load(url, make[ep], c, min(3.0, a.seconds))  # warm-up
                 r = load(url, make[ep], c, a.seconds)
-                rows.append({"endpoint": f"/v1/{ep}", "clients": c, **r})
+                rows.append({"endpoint": f"/v1/{ep}", "clients": c, **r, "p50_in_hog": r["p50_ms"] / hog_ms})
                 if not a.json:
                     print(f"{rows[-1]['endpoint']:<16} {c:>3} clients  {r['requests']:>6} requests  {r['rps']:7.1f} req/s  "
-                          f"p50 {r['p50_ms']:7.1f} ms  p99 {r['p99_ms']:7.1f} ms  errors {r['errors']}"
-                          + (f" {r['error_kinds']}" if r["errors"] else ""), flush=True)
+                          f"p50 {r['p50_ms']:7.1f} ms ({r['p50_ms'] / hog_ms:4.1f} HOG)  p99 {r['p99_ms']:7.1f} ms  "
+                          f"errors {r['errors']}" + (f" {r['error_kinds']}" if r["errors"] else ""), flush=True)
         if a.json:
-            print(json.dumps({"url": url, "seconds": a.seconds, "rows": rows}, indent=1))
+            print(json.dumps({"url": url, "seconds": a.seconds, **head, "rows": rows}, indent=1))
     finally:
         if proc is not None:
             os.killpg(proc.pid, signal.SIGTERM)
@@ -178,6 +248,61 @@ def main(argv=None) -> int:
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
     return 0
+
+
+def budget(a, url: str) -> int:
+    """``--budget``: each part of one sketch and one drape query, then the whole query in
+    process, through the app in process, behind uvicorn alone and through Ray Serve."""
+    import random
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import serve_budget as B
+
+    from workflows.serve.app import make_app
+
+    hog_ms = skimage_hog_ms()
+    svc = local_service(a.mlflow_uri, a.alias, a.type)
+    pngs = sketches(a.store, a.type, 16)
+    uploads = [multipart(png) for png in pngs]
+    rng = random.Random(0)
+    types = svc.types()["types"][a.type]["params"]
+    designs = [json.dumps({"type": a.type, "params": {s["name"]: rng.uniform(s["low"], s["high"]) for s in types},
+                           "betas": [rng.uniform(-1, 1) for _ in range(10)]}).encode() for _ in range(16)]
+    sk_reqs = [("POST", f"/v1/sketch?type={a.type}", body, ctype) for body, ctype in uploads]
+    dr_reqs = [("POST", "/v1/drape", d, "application/json") for d in designs]
+    app = make_app(svc)
+    n = 24
+    from garment_ops.sketch.io import open_image_bytes
+
+    sk_whole = B.whole(app, sk_reqs, n, lambda i: svc.sketch(a.type, open_image_bytes(pngs[i], "the sketch"))[0])
+    dr_whole = B.whole(app, dr_reqs, n, lambda i: svc.drape(**_design_args(designs[i]))[0])
+    local_url, stop = B.uvicorn_app(app)
+    try:
+        http = {k: {"uvicorn alone (HTTP, no Ray)": B.sequential_p50(local_url, reqs, n),
+                    "Ray Serve (HTTP, proxy + replica)": B.sequential_p50(url, reqs, n)}
+                for k, reqs in (("sketch", sk_reqs), ("drape", dr_reqs))}
+    finally:
+        stop()
+    print(f"one scikit-image HOG of a 224 px sketch: {hog_ms:.2f} ms (medians over {len(pngs)} uploads x 2; "
+          f"whole queries: medians of {n}, one client, one after another)")
+    for name, parts, wh in (("POST /v1/sketch?type=" + a.type, B.sketch_parts(svc, a.type, uploads), sk_whole),
+                            ("POST /v1/drape", B.drape_parts(svc, designs), dr_whole)):
+        k = "sketch" if "sketch" in name else "drape"
+        h = http[k]
+        ray_ms, uv_ms = h["Ray Serve (HTTP, proxy + replica)"], h["uvicorn alone (HTTP, no Ray)"]
+        B.print_budget(name, parts, {
+            "whole query in process, wall": wh["service_wall_ms"], "whole query in process, CPU": wh["service_cpu_ms"],
+            "the app in process (ASGI, no socket)": wh["asgi_ms"], "uvicorn alone (HTTP, no Ray) p50": uv_ms,
+            "Ray Serve (HTTP) p50": ray_ms, "  of which the app (ASGI - service)": wh["asgi_ms"] - wh["service_wall_ms"],
+            "  of which HTTP (uvicorn - ASGI)": uv_ms - wh["asgi_ms"], "  of which Serve's hop (Ray - uvicorn)": ray_ms - uv_ms,
+            "Ray Serve p50 in HOG times": ray_ms / hog_ms})
+    svc.close()
+    return 0
+
+
+def _design_args(raw: bytes) -> dict:
+    d = json.loads(raw)
+    return {"t": d["type"], "params": d.get("params"), "material": d.get("material"), "betas": d.get("betas")}
 
 
 if __name__ == "__main__":

@@ -330,7 +330,12 @@ class GarmentModel:
     # ------------------------------------------------------------ queries
     def encode_sketch(self, sketches: np.ndarray) -> np.ndarray:
         """(n, S, S) or (S, S) sketches -> (n, K) latent codes."""
-        return self._run(self.net.sketch_latent, self.sketch_inputs(sketches))
+        return self.encode_features(self.sketch_inputs(sketches))
+
+    def encode_features(self, x: np.ndarray) -> np.ndarray:
+        """What :meth:`sketch_inputs` made of n sketches (HOG (n, 6084) or CNN images) ->
+        (n, K) latent codes: the sketch encoder alone."""
+        return self._run(self.net.sketch_latent, x)
 
     def encode_params(self, params, material, betas) -> np.ndarray:
         """P in units ((n, d_G), (n, 3), (n, 10)) -> (n, K) latent codes."""
@@ -351,8 +356,13 @@ class GarmentModel:
 
     def from_sketch(self, image: np.ndarray) -> tuple[dict, dict, np.ndarray, np.ndarray]:
         """One (S, S) sketch -> (params, material, betas (10,), verts (V, 3) metres)."""
-        p = self.decode(self.encode_sketch(image))[0]
+        p = self.from_sketches(image)[0]
         return p.params, p.material, p.betas, p.verts
+
+    def from_sketches(self, sketches: np.ndarray) -> list[Prediction]:
+        """(n, S, S) sketches -> n Predictions in one pass of the networks (the service
+        batches concurrent queries through this; each answer is the one-sketch answer)."""
+        return self.decode(self.encode_sketch(sketches))
 
     def from_params(self, params, material, betas) -> np.ndarray:
         """(G, material, B) -> draped verts (V, 3) metres, or (n, V, 3) for batches.

@@ -23,8 +23,12 @@ log = logging.getLogger("garment.serve")
 MEDIA_GLB = "model/gltf-binary"
 
 
-def make_app(service: DesignService, ui_dir: str | Path | None = None):
-    """The FastAPI app over a :class:`DesignService` (what the Serve ingress serves)."""
+def make_app(service: DesignService, ui_dir: str | Path | None = None, sketch_infer=None):
+    """The FastAPI app over a :class:`DesignService` (what the Serve ingress serves).
+
+    ``sketch_infer``: an async callable, prepared ``SketchJob`` -> its ``Prediction``, that
+    batches the networks across concurrent sketch queries (the Serve ingress passes its
+    ``@serve.batch`` method); None: each query runs them alone, in a worker thread."""
     from fastapi import Body, FastAPI, Query, Request
     from fastapi.exceptions import RequestValidationError
     from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
@@ -285,8 +289,15 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None):
             im = open_image_bytes(data, "the sketch", max_bytes=cfg.max_upload_bytes, max_pixels=cfg.max_upload_pixels)
         except SketchImageError as exc:
             return err(413 if "accepted" in str(exc) else 422, str(exc))
-        out, m = await run_in_threadpool(service.sketch, type, im, fit)
-        return mesh_response(out, m, format)
+        job = await run_in_threadpool(service.prepare_sketch, type, im, fit)
+        if sketch_infer is None:
+            pred = (await run_in_threadpool(service.infer_sketches, [job]))[0]
+            if isinstance(pred, Exception):
+                raise pred
+        else:
+            pred = await sketch_infer(job)
+        out = await run_in_threadpool(service.finish_sketch, job, pred)
+        return mesh_response(out, job.m, format)
 
     @app.post("/v1/interpolate", tags=["design"])
     def interpolate(req: InterpolateIn):

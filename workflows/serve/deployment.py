@@ -2,6 +2,12 @@
 builder that ``serve deploy cluster/serve.yaml`` and the RayService name
 (``import_path: workflows.serve:build_app``)."""
 
+SKETCH_BATCH = 8
+"""At most this many concurrent sketch queries share one pass of the networks."""
+SKETCH_BATCH_WAIT_S = 0.0
+"""How long a pass waits for more queries: none. A lone query is not delayed; under load
+the queries that arrived while the previous pass ran form the next one."""
+
 from .app import make_app
 from .config import ServeConfig
 from .service import DesignService
@@ -9,6 +15,8 @@ from .service import DesignService
 
 def deployment_class():
     """The Serve ingress class (built on call: nothing of Ray at import)."""
+    import asyncio
+
     from ray import serve
 
     @serve.ingress()
@@ -17,7 +25,19 @@ def deployment_class():
             self.service = DesignService(ServeConfig.from_dict(config))
 
         def __serve_build_asgi_app__(self):
-            return make_app(self.service)
+            return make_app(self.service, sketch_infer=self.sketch_infer)
+
+        @serve.batch(max_batch_size=SKETCH_BATCH, batch_wait_timeout_s=SKETCH_BATCH_WAIT_S)
+        async def _sketch_pass(self, jobs: list) -> list:
+            # each item is that caller's Prediction or its own exception (a bad sketch fails alone)
+            return await asyncio.get_running_loop().run_in_executor(None, self.service.infer_sketches, jobs)
+
+        async def sketch_infer(self, job):
+            """One prepared sketch through the shared (batched) pass of the networks."""
+            out = await self._sketch_pass(job)
+            if isinstance(out, Exception):
+                raise out
+            return out
 
         def check_health(self):
             if not self.service.models.types:

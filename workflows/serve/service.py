@@ -2,6 +2,8 @@
 
 import base64
 import os
+import threading
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +18,42 @@ NOT_READ_FROM_SKETCH = {
 }
 """What a sketch query returns but cannot read from a sketch (garment evaluate: betas and
 material from a sketch score like the training mean; R^2 <= 0.08 from HOG)."""
+
+
+@dataclass
+class SketchJob:
+    """One sketch query between its stages (:meth:`DesignService.prepare_sketch` to
+    :meth:`DesignService.finish_sketch`)."""
+
+    t: str
+    """The garment type (given, or the classifier's)."""
+    m: Loaded
+    """The model it is answered with (held from start to end, whatever swaps meanwhile)."""
+    sketch: np.ndarray
+    """(S, S) float32 in [0, 1], white = 1: the drawing as the model reads it."""
+    framing: str
+    """"canvas" or "fit"."""
+    inferred: dict | None
+    """What the type classifier said (None when the type was given)."""
+
+
+class BatchStats:
+    """How many network passes served how many sketches (``/readyz``'s ``sketch_batches``)."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self.passes = 0
+        self.sketches = 0
+        self.largest = 0
+
+    def count(self, n: int) -> None:
+        with self._lock:
+            self.passes += 1
+            self.sketches += n
+            self.largest = max(self.largest, n)
+
+    def to_dict(self) -> dict:
+        return {"passes": self.passes, "sketches": self.sketches, "largest": self.largest}
 
 
 class DesignService:
@@ -39,6 +77,7 @@ class DesignService:
         self.models = ModelSet(cfg)
         self._jobs = None
         self._body_cache: dict[tuple, dict] = {}
+        self.sketch_batches = BatchStats()
         self.models.watch()
 
     def close(self) -> None:
@@ -61,7 +100,8 @@ class DesignService:
         st = self.models.status()
         return {"ready": bool(st), "models": st, "type_classifier": self.models.classifier_status(),
                 "last_check": self.models.last_check,
-                "last_error": self.models.last_error, "swaps": self.models.swaps}
+                "last_error": self.models.last_error, "swaps": self.models.swaps,
+                "sketch_batches": self.sketch_batches.to_dict()}
 
     # ------------------------------------------------------------ designs
     def _design(self, t: str, params=None, material=None, betas=None):
@@ -81,10 +121,21 @@ class DesignService:
         """``image``: a PIL image (already size-checked), read at the canvas's scale (the
         body window) unless ``fit``, which frames a scale-free drawing into the window.
         Without ``t`` the type classifier names the type (its most probable one; 404 when no
-        model of that type is served) and the answer adds ``type_probabilities``."""
-        from garment_ops.learn.design import check_design, mesh_payload
+        model of that type is served) and the answer adds ``type_probabilities``.
+
+        The three stages one after another: :meth:`prepare_sketch` (the drawing, per
+        request), :meth:`infer_sketches` (HOG and the networks, batched across requests in
+        the Serve replica) and :meth:`finish_sketch` (the answer)."""
+        job = self.prepare_sketch(t, image, fit)
+        pred = self.infer_sketches([job])[0]
+        if isinstance(pred, Exception):
+            raise pred
+        return self.finish_sketch(job, pred), job.m
+
+    def prepare_sketch(self, t: str | None, image, fit: bool = False) -> "SketchJob":
+        """The per-request part before the networks: the type (given, or the classifier's)
+        and the drawing normalised the way that type's model reads sketches."""
         from garment_ops.sketch import normalize_user_sketch
-        from garment_ops.sketch.io import to_uint8
 
         inferred = None
         if t is None:
@@ -109,12 +160,45 @@ class DesignService:
             if cfg != ccfg:  # same framing, other drawing settings: read it again the model's way
                 sk = normalize_user_sketch(image, cfg, max_side=2 * m.model.sketch_px, fit=fit)
         framing = "fit" if (fit or cfg.framing == "fit") else "canvas"
-        params, material, betas, verts = m.model.from_sketch(sk)
-        d = check_design(t, _clip_to_ranges(t, params), _clip_to_ranges("material", material),
-                         np.clip(betas, -_beta_bound(), _beta_bound()))
-        return {**d.to_dict(), "model_version": m.version, "units": _units(t), "framing": framing,
-                "not_read_from_sketch": NOT_READ_FROM_SKETCH, **(inferred or {"type_inferred": False}),
-                "sketch_png_base64": _png_base64(to_uint8(sk)), "mesh": mesh_payload(verts, m.faces, m.uv)}, m
+        return SketchJob(t, m, sk, framing, inferred)
+
+    def infer_sketches(self, jobs: list["SketchJob"]) -> list:
+        """HOG and the networks for many prepared sketches at once: one pass per model
+        (jobs holding the same :class:`Loaded`). Returns, in the order of ``jobs``, each
+        one's ``Prediction`` or the exception that its own sketch raised: a pass that fails
+        is run again one sketch at a time, so a bad sketch fails only itself."""
+        out: list = [None] * len(jobs)
+        groups: dict[int, list[int]] = {}
+        for i, j in enumerate(jobs):
+            groups.setdefault(id(j.m), []).append(i)
+        for idx in groups.values():
+            model = jobs[idx[0]].m.model
+            try:
+                preds = model.from_sketches(np.stack([jobs[i].sketch for i in idx]))
+            except Exception:  # noqa: BLE001 - find whose sketch it was
+                preds = []
+                for i in idx:
+                    try:
+                        preds.append(model.from_sketches(jobs[i].sketch[None])[0])
+                    except Exception as exc:  # noqa: BLE001 - that caller's error, re-raised there
+                        preds.append(exc)
+            for i, p in zip(idx, preds):
+                out[i] = p
+        self.sketch_batches.count(len(jobs))
+        return out
+
+    def finish_sketch(self, job: "SketchJob", pred) -> dict:
+        """The answer of one sketch query from its ``Prediction``: the design clipped onto
+        the box and checked, the normalised sketch as a PNG, the mesh."""
+        from garment_ops.learn.design import check_design, mesh_payload
+        from garment_ops.sketch.io import to_uint8
+
+        t, m = job.t, job.m
+        d = check_design(t, _clip_to_ranges(t, pred.params), _clip_to_ranges("material", pred.material),
+                         np.clip(pred.betas, -_beta_bound(), _beta_bound()))
+        return {**d.to_dict(), "model_version": m.version, "units": _units(t), "framing": job.framing,
+                "not_read_from_sketch": NOT_READ_FROM_SKETCH, **(job.inferred or {"type_inferred": False}),
+                "sketch_png_base64": _png_base64(to_uint8(job.sketch)), "mesh": mesh_payload(pred.verts, m.faces, m.uv)}
 
     def interpolate(self, t: str, a: dict, b: dict, steps: int) -> dict:
         from garment_ops.learn.design import check_design, mesh_payload
