@@ -173,3 +173,43 @@ def test_a_very_large_scan_with_thin_lines(rendered):
     img = normalize_user_sketch(im, CFG)
     assert np.all(np.abs(stats(img)["box"] - stats(ref)["box"]) <= 3.0)
     assert max(chamfer(img, ref)) < 1.5
+
+
+def test_normalisation_gives_what_it_gave_before_it_was_vectorised():
+    """13 drawings: the five pen-and-paper styles above, the photographed page, and real
+    drapes of a re-sketched store drawn at 512 px as the UI's canvas sends them (grey PNG,
+    opaque RGBA, strokes on a transparent canvas; canvas scale and fit). Their outputs
+    from before the vectorisation (main 08598e2, tests/data/sketch/make_normalize_golden.py)
+    are met pixel for pixel today; allowed: 0.1 % of the pixels off by 1/255 at most (the
+    background fit's least squares may round differently on another BLAS)."""
+    import json
+    from pathlib import Path
+
+    from garment_ops.sketch.io import open_image_bytes
+
+    z = np.load(Path(__file__).parent / "data" / "sketch" / "normalize_golden.npz")
+    meta = json.loads(str(z["meta"]))
+    assert len(meta) == 13
+    for i, m in enumerate(meta):
+        kw = m["kwargs"]
+        out = normalize_user_sketch(open_image_bytes(z[f"input_{i}"].tobytes()), SketchConfig(**kw.get("config", {})),
+                                    max_side=kw.get("max_side", 2048), fit=kw.get("fit", False))
+        ref = z[f"output_{i}"].astype(np.float32) / 255
+        d = np.abs(out - ref)
+        assert ref.min() < 0.5 and out.shape == ref.shape, m["name"]  # a drawing, not a blank page
+        assert np.mean(d > 0) <= 1e-3 and d.max() <= 1.01 / 255, (m["name"], np.mean(d > 0), d.max())
+
+
+def test_all_strokes_smoothed_at_once_equal_scipy_one_by_one():
+    from scipy.ndimage import gaussian_filter1d
+
+    from garment_ops.sketch.user import smooth_polylines
+
+    rng = np.random.default_rng(5)
+    lines = [np.cumsum(rng.normal(0, 1.5, (int(n), 2)), axis=0) for n in rng.integers(1, 40, 60)]
+    closed = [bool(c) for c in rng.integers(0, 2, 60)]
+    for sigma in (0.7, 1.0, 2.0):
+        got = smooth_polylines(lines, closed, sigma, min_points=5)
+        for q, c, g in zip(lines, closed, got):
+            want = q if len(q) < 5 else gaussian_filter1d(q, sigma, axis=0, mode="wrap" if c else "nearest")
+            assert np.array_equal(g, want)

@@ -323,7 +323,7 @@ def _png_base64(img: np.ndarray) -> str:
     from PIL import Image
 
     buf = io.BytesIO()
-    Image.fromarray(img).save(buf, format="PNG")
+    Image.fromarray(img).save(buf, format="PNG", compress_level=1)  # lossless all the same; 6 costs 4x the time
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
