@@ -20,6 +20,18 @@ import urllib.parse
 import numpy as np
 
 
+_LOOP: asyncio.AbstractEventLoop | None = None
+
+
+def _run(coro):
+    """Run a coroutine on one event loop kept for the whole benchmark (``asyncio.run``
+    would time a new loop each call, ~1 ms)."""
+    global _LOOP
+    if _LOOP is None:
+        _LOOP = asyncio.new_event_loop()
+    return _LOOP.run_until_complete(coro)
+
+
 def _timed(fn, *args):
     """(result, wall ms, CPU ms of this thread)."""
     c0, t0 = time.thread_time(), time.perf_counter()
@@ -67,7 +79,7 @@ def _asgi_call(app, method: str, path: str, body: bytes, ctype: str) -> tuple[in
         elif msg["type"] == "http.response.body":
             chunks.append(msg.get("body", b""))
 
-    asyncio.run(app(scope, receive, send))
+    _run(app(scope, receive, send))
     return status[0], b"".join(chunks)
 
 
@@ -87,7 +99,7 @@ def _parse_multipart(body: bytes, ctype: str) -> bytes:
         form = await req.form(max_files=1, max_fields=4)
         return await form["image"].read()
 
-    return asyncio.run(go())
+    return _run(go())
 
 
 def sequential_p50(url: str, reqs: list, n: int) -> float:

@@ -2,15 +2,15 @@
 builder that ``serve deploy cluster/serve.yaml`` and the RayService name
 (``import_path: workflows.serve:build_app``)."""
 
+from .app import make_app
+from .config import ServeConfig
+from .service import DesignService
+
 SKETCH_BATCH = 8
 """At most this many concurrent sketch queries share one pass of the networks."""
 SKETCH_BATCH_WAIT_S = 0.0
 """How long a pass waits for more queries: none. A lone query is not delayed; under load
 the queries that arrived while the previous pass ran form the next one."""
-
-from .app import make_app
-from .config import ServeConfig
-from .service import DesignService
 
 
 def deployment_class():
