@@ -2,7 +2,7 @@
 
     python benchmarks/bench_retarget.py [--store ../shared/datasets/train-v1.zarr] [--type skirt]
         [--k 6] [--bodies 2] [--body-seed 1000] (--model DIR | --mlflow-uri URI [--alias production])
-        [--max-iter 50] [--proximity W ..] [--budget-s 150] [--json]
+        [--max-iter 50] [--proximity W .. | --variants METRIC:PROXIMITY:RADIUS ..] [--budget-s 150] [--json]
 
 For each of the first ``--k`` ok samples of the store's test split (design G, material, body B,
 its simulated drape and clean sketch) and ``--bodies`` target bodies B' each (``sample_betas``
@@ -21,7 +21,10 @@ of a clean sketch follows every fold line (measured: moving the body 5 % of the 
 already costs 2-4 of the ~6 a whole new body costs), it also reports a geometric check that
 ignores folds: each drape framed as the sketch frames it (frontal bounding box centred,
 divided by its diagonal) and its mean vertex distance to the original drape, framed alike.
-``--proximity 0 0.3 1`` compares weights of the proximal term (one naive drape serves all).
+``--proximity 0 0.3 1`` compares weights of the proximal term (one naive drape serves all);
+``--variants siamese:0:1 params:0:0.25`` compares style metrics (``retarget``'s ``metric``) with a
+proximal weight and a trust radius each (``siamese:0:1`` is the objective before the closed-form
+maps: the Siamese network, no proximal term, the whole box).
 """
 
 from __future__ import annotations
@@ -51,6 +54,8 @@ def main(argv=None) -> int:
     p.add_argument("--max-iter", type=int, default=None)
     p.add_argument("--proximity", type=float, nargs="+", default=None, metavar="W",
                    help="proximal weight(s) of the retargeting objective to compare (default: the library's)")
+    p.add_argument("--variants", nargs="+", default=None, metavar="M:W:R",
+                   help="metric:proximity:trust_radius settings to compare (e.g. siamese:0:1 params:0:0.25)")
     p.add_argument("--budget-s", type=float, default=150.0, help="simulation CPU budget per drape attempt")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
@@ -65,14 +70,22 @@ def main(argv=None) -> int:
     from garment_ops.drape import DrapeSettings, Draper
     from garment_ops.learn.data import index_store, read_samples
     from garment_ops.learn.features import hog_features
-    from garment_ops.learn.retarget import DEFAULT_MAX_ITER, DEFAULT_PROXIMITY, retarget
+    from garment_ops.learn.retarget import DEFAULT_MAX_ITER, DEFAULT_PROXIMITY, DEFAULT_TRUST_RADIUS, retarget
     from garment_ops.patterns import make_sample
     from garment_ops.sketch import render_sketch
     from workflows.retarget import load_model
 
     model, source = load_model(args.type, mlflow_uri=args.mlflow_uri, alias=args.alias, model_dir=args.model)
     max_iter = args.max_iter or DEFAULT_MAX_ITER
-    args.proximity = args.proximity if args.proximity is not None else [DEFAULT_PROXIMITY]
+    if args.variants:
+        variants = {}
+        for spec in args.variants:
+            metric, w, r = (spec.split(":") + ["", ""])[:3]
+            variants[spec] = {"metric": metric or "auto", "proximity": float(w or DEFAULT_PROXIMITY),
+                              "trust_radius": float(r or DEFAULT_TRUST_RADIUS)}
+    else:
+        variants = {f"{float(v):g}": {"proximity": float(v)}
+                    for v in (args.proximity if args.proximity is not None else [DEFAULT_PROXIMITY])}
     idx = index_store(args.store, args.type)
     rows_idx = idx.test[: args.k]
     s = read_samples(args.store, args.type, rows_idx)
@@ -107,7 +120,6 @@ def main(argv=None) -> int:
     def frame_dist(verts, f_orig) -> float:  # % of the framed diagonal, mean per vertex
         return float(100.0 * np.linalg.norm(framed(verts) - f_orig, axis=1).mean())
 
-    variants = [float(v) for v in args.proximity]
     t_opt = {v: [] for v in variants}
     t_full = {v: [] for v in variants}
     rows = []
@@ -121,17 +133,17 @@ def main(argv=None) -> int:
         by_variant = {}
         for v in variants:
             t0 = time.perf_counter()
-            by_variant[v] = retarget(model, g, mat, b, targets, max_iter=max_iter, proximity=v)
+            by_variant[v] = retarget(model, g, mat, b, targets, max_iter=max_iter, **variants[v])
             t_full[v].append((time.perf_counter() - t0) / len(targets))
             t0 = time.perf_counter()
-            retarget(model, g, mat, b, targets, max_iter=max_iter, proximity=v, check_sewable=False)
+            retarget(model, g, mat, b, targets, max_iter=max_iter, check_sewable=False, **variants[v])
             t_opt[v].append((time.perf_counter() - t0) / len(targets))
         naive_params = {sp["name"]: float(x) for sp, x in zip(model.space.param_specs, g)}
         for j, bt in enumerate(targets):
-            r0 = by_variant[variants[0]][j]
+            r0 = by_variant[next(iter(variants))][j]
             v_nai, st_nai, sec = simulate(naive_params, r0.material, bt)
             row = {"sample": int(s.index[i]), "body": j, "body_seed": seeds[j], "sim_naive": st_nai,
-                   "style_naive": r0.naive_style_distance, "hog_pred_naive": dist(r0.naive_verts, h_orig),
+                   "hog_pred_naive": dist(r0.naive_verts, h_orig),
                    "sim_seconds": sec, "variants": {}}
             if v_nai is not None:
                 row["hog_sim_naive"] = dist(v_nai, h_orig)
@@ -140,7 +152,8 @@ def main(argv=None) -> int:
                 r = by_variant[v][j]
                 v_ret, st_ret, sec = simulate(r.params, r.material, bt)
                 row["sim_seconds"] += sec
-                cell = {"style": r.style_distance, "iterations": r.iterations, "sewable": r.sewable,
+                cell = {"style": r.style_distance, "style_naive": r.naive_style_distance, "metric": r.metric,
+                        "iterations": r.iterations, "sewable": r.sewable,
                         "fallback": r.fallback, "sim": st_ret, "hog_pred": dist(r.verts, h_orig), "params": r.params}
                 if v_ret is not None:
                     cell["hog_sim"] = dist(v_ret, h_orig)
@@ -149,7 +162,7 @@ def main(argv=None) -> int:
             rows.append(row)
             log(f"  #{row['sample']} body {j}: HOG to the original sketch, simulated: naive "
                 f"{_f(row.get('hog_sim_naive'))}, retargeted " + ", ".join(
-                    f"{_f(c.get('hog_sim'))} (proximity {v:g}, style {row['style_naive']:.3f} -> {c['style']:.3f})"
+                    f"{_f(c.get('hog_sim'))} ({v}, style {c['style_naive']:.3f} -> {c['style']:.3f})"
                     for v, c in row["variants"].items()) + f"; {row['sim_seconds']:.0f} s of drapes")
 
     def share(v, key: str):
@@ -165,7 +178,7 @@ def main(argv=None) -> int:
            "mean_hog_sim_naive": _mean(r.get("hog_sim_naive") for r in rows),
            "mean_frame_sim_naive": _mean(r.get("frame_sim_naive") for r in rows),
            "mean_hog_pred_naive": _mean(r["hog_pred_naive"] for r in rows),
-           "mean_style_naive": _mean(r["style_naive"] for r in rows), "variants": {}, "rows": rows}
+           "variants": {}, "rows": rows}
     for v in variants:
         sp_, sw, sn = share(v, "hog_sim")
         pp, pw, pn = share(v, "hog_pred")
@@ -176,7 +189,9 @@ def main(argv=None) -> int:
             "mean_frame_sim": _mean(r["variants"][v].get("frame_sim") for r in rows),
             "mean_hog_sim": _mean(r["variants"][v].get("hog_sim") for r in rows),
             "mean_hog_pred": _mean(r["variants"][v]["hog_pred"] for r in rows),
+            "settings": variants[v], "metric": rows[0]["variants"][v]["metric"] if rows else None,
             "mean_style": _mean(r["variants"][v]["style"] for r in rows),
+            "mean_style_naive": _mean(r["variants"][v]["style_naive"] for r in rows),
             "mean_iterations": _mean(r["variants"][v]["iterations"] for r in rows),
             "ms_per_retarget": 1000 * statistics.median(t_opt[v]),
             "ms_per_retarget_with_sew_check": 1000 * statistics.median(t_full[v]),
@@ -187,17 +202,17 @@ def main(argv=None) -> int:
         return 0
     print(f"{args.type}: {len(s)} test samples x {args.bodies} bodies, model {source}; HOG distance of each "
           "sketch to the sample's own (simulated drapes; the model's predicted drapes in brackets)")
-    head = " sample body  naive          " + "".join(f"  proximity {v:<8g}" for v in variants)
+    head = " sample body  naive          " + "".join(f"  {v:<18}" for v in variants)
     print(head)
     for r in rows:
         cells = "".join(f"  {_f(c.get('hog_sim')):>6} ({c['hog_pred']:.2f})" for c in r["variants"].values())
         print(f" {r['sample']:>6} {r['body']:>4}  {_f(r.get('hog_sim_naive')):>6} ({r['hog_pred_naive']:.2f}){cells}")
     for v, o in out["variants"].items():
-        print(f"proximity {v:g}: retargeted sketch closer to the original than the naive one: simulated "
+        print(f"{v} (metric {o['metric']}): retargeted sketch closer to the original than the naive one: simulated "
               f"{_pct(o['simulated_closer_pct'])} ({o['simulated_closer'][0]} of {o['simulated_closer'][1]}; target >= 80 %), "
               f"predicted {_pct(o['predicted_closer_pct'])} ({o['predicted_closer'][0]} of {o['predicted_closer'][1]}); "
               f"mean HOG distance {_f(o['mean_hog_sim'])} (naive {_f(out['mean_hog_sim_naive'])}); style distance "
-              f"{o['mean_style']:.3f} (naive {out['mean_style_naive']:.3f}); {o['ms_per_retarget']:.0f} ms per body on one "
+              f"{o['mean_style']:.3f} (naive {o['mean_style_naive']:.3f}); {o['ms_per_retarget']:.0f} ms per body on one "
               f"thread ({o['mean_iterations']:.0f} L-BFGS-B iterations), {o['ms_per_retarget_with_sew_check']:.0f} ms with "
               "the sewability check")
         print(f"  framed geometry (mean vertex distance in % of the sketch diagonal): retargeted closer "

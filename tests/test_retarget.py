@@ -1,7 +1,8 @@
 """Style-preserving retargeting (garment_ops.learn.retarget, ``garment retarget``): G' stays in
 the parameter box and sewable, its style distance never exceeds the naive design's, results
 are deterministic and independent of the batch, the numpy gradient matches torch autograd,
-the sewability fallback bisects, bad input gives clear errors, and the command line writes
+the sewability fallback bisects, the optimiser stays in its trust box, the closed-form style
+maps generalise and survive a save, bad input gives clear errors, and the command line writes
 its files.
 
 Trains one small skirt model in-process on the synthetic store (as tests/test_learn.py)."""
@@ -77,23 +78,102 @@ def test_retargeted_design_stays_in_the_box_and_is_sewable(model, design, result
 
 
 def test_style_distance_is_never_above_the_naive_designs(model, design, results):
-    params, material, betas, _ = design
+    params, material, betas, targets = design
     lower = 0
     for r in results:
+        assert r.metric == R.DEFAULT_METRIC  # "auto" on a model that has its maps
         assert 0.0 <= r.style_distance <= r.naive_style_distance
         lower += r.style_distance < 0.99 * r.naive_style_distance
     assert lower >= N_BODIES - 1, [(r.naive_style_distance, r.style_distance) for r in results]
-    # the reported distances are those of the model's own style embedding of the returned drapes
+    # the reported distances are those of the map's embedding of the designs (G', B') and (G, B)
+    sm, sp = model.style_maps["params"], model.space
+
+    def emb(p, b):
+        g = np.array([[p[s["name"]] for s in sp.param_specs]])
+        mt = np.array([[material[s["name"]] for s in sp.material_specs]])
+        return sm.embed(sp.normalise(g, mt, np.asarray(b)[None]))[0]
+
+    src = emb(params, betas)
+    for r, bt in zip(results, targets):
+        assert np.linalg.norm(emb(r.params, bt) - src) == pytest.approx(r.style_distance, rel=1e-6, abs=1e-9)
+        assert np.linalg.norm(emb(params, bt) - src) == pytest.approx(r.naive_style_distance, rel=1e-6, abs=1e-9)
+    # the Siamese metric: the reported distances are those of the model's style embedding of the drapes
+    siam = R.retarget(model, params, material, betas, targets[:2], metric="siamese")
     src = model.style(R.source_drape(model, params, material, betas))[0]
-    for r in results:
+    for r in siam:
+        assert r.metric == "siamese" and 0.0 <= r.style_distance <= r.naive_style_distance
         d = np.linalg.norm(model.style(r.verts)[0] - src)
         dn = np.linalg.norm(model.style(r.naive_verts)[0] - src)
         assert d == pytest.approx(r.style_distance, rel=1e-3, abs=1e-4)
         assert dn == pytest.approx(r.naive_style_distance, rel=1e-3, abs=1e-4)
     # on the source body itself the design is already optimal: nothing moves
-    same = R.retarget(model, params, material, betas, betas)[0]
-    assert same.naive_style_distance == pytest.approx(0.0, abs=1e-9)
-    assert same.style_distance == pytest.approx(0.0, abs=1e-9)
+    for metric in R.METRICS:
+        same = R.retarget(model, params, material, betas, betas, metric=metric)[0]
+        assert same.naive_style_distance == pytest.approx(0.0, abs=1e-9)
+        assert same.style_distance == pytest.approx(0.0, abs=1e-9)
+        assert same.params == pytest.approx(params, rel=1e-9, abs=1e-12)
+
+
+def test_closed_form_style_maps_generalise_and_round_trip(model, learn_store, tmp_path):
+    """The maps fitted at the end of training: their distances are the ridge's predicted HOG
+    distances in the Siamese unit, they correlate with HOG distances of validation pairs about
+    as well as with training ones, and a saved model keeps them (an older model has none)."""
+    from garment_ops.learn.features import hog_features
+    from garment_ops.learn.model import GarmentModel
+    from garment_ops.learn.ridge import fit_ridge_cv
+    from garment_ops.learn.stylemap import FILE, pair_correlation
+
+    assert set(model.style_maps) == {"params", "mesh"}
+    scale = model.meta["style_hog_scale"]
+    for sp, sm in model.style_maps.items():
+        f = sm.figures
+        # measured on this synthetic store: params 0.80 train / 0.75 validation, mesh 0.85 / 0.82
+        assert f["val_corr"] >= 0.6 and f["val_corr"] >= f["train_corr"] - 0.15, (sp, f)
+        assert model.meta["style_maps"][sp]["val_corr"] == f["val_corr"]
+    # e(x) - e(x') is (x - x') W / scale for the ridge W the map was built from
+    idx = index_store(learn_store, "skirt", val_fraction=model.meta["train_config"]["val_fraction"], seed=0)
+    tr, va = (read_samples(learn_store, "skirt", rows) for rows in (idx.train, idx.val))
+    p = model.space.normalise(tr.params, tr.material, tr.betas)
+    h = hog_features(tr.sketches[:, 0]).astype(np.float64)
+    ridge = fit_ridge_cv(p, h)
+    assert ridge.alpha == pytest.approx(model.style_maps["params"].alpha)
+    e, y = model.style_maps["params"].embed(p[:6]), ridge.predict(p[:6])
+    np.testing.assert_allclose(np.linalg.norm(e[1:] - e[0], axis=1) * scale, np.linalg.norm(y[1:] - y[0], axis=1),
+                               rtol=1e-6)
+    vp = model.space.normalise(va.params, va.material, va.betas)
+    vh = hog_features(va.sketches[:, 0])
+    assert pair_correlation(model.style_maps["params"].embed(vp), vh) == pytest.approx(
+        model.style_maps["params"].figures["val_corr"], rel=1e-6)
+    # saved and loaded: the same maps; without the file (an older model): none, and "auto" is the Siamese metric
+    model.save(tmp_path / "m")
+    back = GarmentModel.load(tmp_path / "m")
+    for sp, sm in model.style_maps.items():
+        np.testing.assert_array_equal(back.style_maps[sp].proj, sm.proj)
+        assert back.style_maps[sp].figures == pytest.approx(sm.figures)
+    (tmp_path / "m" / FILE).unlink()
+    old = GarmentModel.load(tmp_path / "m")
+    assert old.style_maps == {}
+    assert R._metric(old, "auto") == "siamese"
+    with pytest.raises(ParameterError, match="has no params style map"):
+        R._metric(old, "params")
+
+
+@pytest.mark.parametrize("metric, radius", [("params", 0.05), ("mesh", 0.1), ("params", 1.0), ("siamese", 0.2)])
+def test_the_optimiser_never_leaves_its_trust_box(model, design, metric, radius):
+    params, material, betas, targets = design
+    sp = model.space
+    g0 = np.array([[params[s["name"]] for s in sp.param_specs]])
+    mt = np.array([[material[s["name"]] for s in sp.material_specs]])
+    u0 = sp.normalise(g0, mt, betas[None])[0, sp.slices()["garment"]]
+    moved = 0.0
+    for r in R.retarget(model, params, material, betas, targets, metric=metric, trust_radius=radius):
+        g = np.array([[r.params[s["name"]] for s in sp.param_specs]])
+        u = sp.normalise(g, mt, betas[None])[0, sp.slices()["garment"]]
+        assert np.all(u >= -1e-12) and np.all(u <= 1 + 1e-12)
+        assert np.abs(u - u0).max() <= radius + 1e-9, (metric, radius, np.abs(u - u0).max())
+        assert r.style_distance <= r.naive_style_distance
+        moved = max(moved, float(np.abs(u - u0).max()))
+    assert moved > 0.5 * min(radius, 0.1), (metric, radius, moved)  # the box binds or the optimum is inside it
 
 
 def test_same_input_same_output_and_the_batch_is_per_body(model, design, results):
@@ -112,13 +192,15 @@ def test_same_input_same_output_and_the_batch_is_per_body(model, design, results
     assert vec.params == results[0].params
 
 
-def test_numpy_gradient_matches_torch_autograd(model, design):
-    fast, ref = R._style_of_design(model, "numpy"), R._style_of_design(model, "torch")
+@pytest.mark.parametrize("metric", ["siamese", "mesh", "params"])
+def test_numpy_gradient_matches_torch_autograd(model, design, metric):
+    fast, ref = R._style_of_design(model, "numpy", metric), R._style_of_design(model, "torch", metric)
     assert isinstance(fast, R._NumpyPath) and isinstance(ref, R._TorchPath)
     gs = model.space.slices()["garment"]
     rng = np.random.default_rng(0)
     for _ in range(3):
-        u, s0 = rng.random(model.space.dim), rng.standard_normal(model.config.style_dim)
+        u = rng.random(model.space.dim)
+        s0 = ref.embed(rng.random(model.space.dim))[0] + 0.1 * rng.standard_normal(ref.embed(u).shape[1])
         (la, ga), (lb, gb) = fast.loss_grad(u, gs, s0), ref.loss_grad(u, gs, s0)
         assert la == pytest.approx(lb, rel=1e-10)
         np.testing.assert_allclose(ga, gb, rtol=1e-8, atol=1e-10)
@@ -131,8 +213,8 @@ def test_numpy_gradient_matches_torch_autograd(model, design):
         fd = (fast.loss_grad(up, gs, s0)[0] - fast.loss_grad(um, gs, s0)[0]) / (2 * h)
         assert fd == pytest.approx(ga[j], rel=1e-4, abs=1e-6)
     params, material, betas, targets = design
-    a = R.retarget(model, params, material, betas, targets[0], backend="torch")[0]
-    b = R.retarget(model, params, material, betas, targets[0], backend="numpy")[0]
+    a = R.retarget(model, params, material, betas, targets[0], backend="torch", metric=metric)[0]
+    b = R.retarget(model, params, material, betas, targets[0], backend="numpy", metric=metric)[0]
     assert a.style_distance == pytest.approx(b.style_distance, rel=1e-3)
 
 
@@ -192,11 +274,13 @@ def test_unsewable_optimum_falls_back_towards_the_naive_design(model, design, re
     (dict(max_iter=0), "max_iter must be an integer"),
     (dict(backend="gpu"), "backend must be"),
     (dict(proximity=-1.0), "proximity must be a number"),
+    (dict(trust_radius=0.0), r"trust_radius must be a number in \(0, 1\]"),
+    (dict(metric="hog"), "metric must be one of auto, params, mesh, siamese"),
 ])
 def test_bad_inputs_are_named(model, design, change, match):
     params, material, betas, targets = design
     kw = dict(params=params, material=material, betas=betas, targets=targets[:1])
-    opts = {k: change.pop(k) for k in ("max_iter", "backend", "proximity") if k in change}
+    opts = {k: change.pop(k) for k in ("max_iter", "backend", "proximity", "trust_radius", "metric") if k in change}
     kw.update(change)
     with pytest.raises(ParameterError, match=match):
         R.retarget(model, kw["params"], kw["material"], kw["betas"], kw["targets"], **opts)

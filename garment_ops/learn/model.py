@@ -266,6 +266,9 @@ class GarmentModel:
         self._pca_mean = torch.tensor(np.array(pca.mean, np.float32))
         self._pca_comp = torch.tensor(np.array(pca.components, np.float32))
         self.net.eval()
+        self.style_maps: dict = {}
+        """Closed-form style metrics by space ({"params"|"mesh": :class:`~.stylemap.StyleMap`}): fitted at the
+        end of training or by ``python -m workflows.style_map``; empty for older models."""
 
     # ------------------------------------------------------------ sketches
     def sketch_identity(self) -> dict:
@@ -364,6 +367,10 @@ class GarmentModel:
         v = self.m_to_verts(m)
         return v[0] if single else v
 
+    def predicted_m(self, p_unit: np.ndarray) -> np.ndarray:
+        """(n, p) unit P -> (n, k) float64: the M (scaled PCA coefficients) f_L2M(f_P2L(P)) predicts."""
+        return self._run(lambda x: self.net.l2m(self.net.p2l(x)), np.atleast_2d(p_unit)).astype(np.float64)
+
     def _coerce(self, params, material, betas):
         def vec(x, specs, what):
             if isinstance(x, dict):
@@ -421,6 +428,9 @@ class GarmentModel:
                             pca_variance=self.pca.variance, coef_lo=self.pca.coef_lo, coef_hi=self.pca.coef_hi,
                             faces=self.template.faces, uv=self.template.uv)
         torch.save(self.net.state_dict(), d / "weights.pt")
+        from .stylemap import save_style_maps
+
+        save_style_maps(self.style_maps, d)
         return d
 
     @classmethod
@@ -446,6 +456,9 @@ class GarmentModel:
         model = cls(state["garment_type"], cfg, space, pca, Template(a["faces"], a["uv"]), state["sketch_px"], state["meta"])
         model.net.load_state_dict(torch.load(d / "weights.pt", map_location="cpu", weights_only=True))
         model.net.eval()
+        from .stylemap import load_style_maps
+
+        model.style_maps = load_style_maps(d)
         return model
 
 

@@ -63,6 +63,10 @@ GTOL = 1e-8
 """... or when the largest projected gradient component is below this."""
 DEFAULT_PROXIMITY = 0.0
 """Weight of the proximal term (see :func:`retarget`)."""
+DEFAULT_METRIC = "params"
+"""The closed-form map "auto" uses when the model has it (see the module docstring)."""
+DEFAULT_TRUST_RADIUS = 0.25
+"""Half-width of the trust box round the naive G, per garment parameter, in unit space (1: the whole box)."""
 BISECT_STEPS = 10
 """Bisection steps on naive -> G' when G' is not sewable (the stop is within 2^-10 of the segment)."""
 
@@ -100,6 +104,8 @@ class RetargetResult:
     result is naive + t (optimum - naive) in unit space (0: the naive G itself)."""
     note: str = ""
     """Why a fallback happened (the pattern module's message), empty otherwise."""
+    metric: str = "siamese"
+    """The style metric minimised and reported: "params", "mesh" (the closed-form maps) or "siamese"."""
 
     def to_dict(self) -> dict:
         """JSON-ready figures (no meshes)."""
@@ -107,7 +113,7 @@ class RetargetResult:
             "params": dict(self.params), "material": dict(self.material), "betas": [float(b) for b in self.betas],
             "style_distance": float(self.style_distance), "naive_style_distance": float(self.naive_style_distance),
             "iterations": int(self.iterations), "evaluations": int(self.evaluations), "converged": bool(self.converged),
-            "sewable": self.sewable, "fallback": self.fallback, "note": self.note,
+            "sewable": self.sewable, "fallback": self.fallback, "note": self.note, "metric": self.metric,
         }
 
 
@@ -181,16 +187,53 @@ def _max_iter(value: Any) -> int:
 # ---------------------------------------------------------------- the objective
 
 
-class _TorchPath:
-    """u (n, p) in [0, 1] -> 𝒢(f_L2M(f_P2L(u))) (n, style_dim) on float64 eval-mode copies of
-    the model's networks whose weights carry no gradient; the gradient is taken w.r.t. the
-    garment part of u only (torch autograd). The reference path, for any block structure."""
+METRICS = ("auto", "params", "mesh", "siamese")
+"""Style metrics retargeting can minimise: a closed-form map of the model (:mod:`.stylemap`) of P
+("params") or of the predicted mesh ("mesh"), the Siamese network ("siamese"), or "auto"."""
 
-    def __init__(self, model: GarmentModel):
+
+def _metric(model: GarmentModel, metric: str) -> str:
+    """The metric a call uses: "auto" is DEFAULT_METRIC when the model has that map, else "siamese"
+    (models trained before the maps existed)."""
+    if metric not in METRICS:
+        raise ParameterError(f"metric must be one of {', '.join(METRICS)}, got {clip(metric)}")
+    maps = getattr(model, "style_maps", {}) or {}
+    if metric == "auto":
+        return DEFAULT_METRIC if DEFAULT_METRIC in maps else "siamese"
+    if metric != "siamese" and metric not in maps:
+        raise ParameterError(f"this {model.garment_type} model has no {metric} style map "
+                             "(fit one with python -m workflows.style_map)")
+    return metric
+
+
+def _split(seq):
+    """A mapping built by :func:`~.networks.mlp`: (its blocks, its parallel plain Linear or None)."""
+    if hasattr(seq, "blocks") and hasattr(seq, "linear"):
+        return seq.blocks, seq.linear
+    return seq, None
+
+
+class _TorchPath:
+    """u (n, p) in [0, 1] -> the style embedding of the design, on float64 eval-mode copies of
+    the model's networks whose weights carry no gradient: 𝒢(f_L2M(f_P2L(u))) ("siamese"), the mesh
+    map of f_L2M(f_P2L(u)) ("mesh") or the params map of u ("params"). The gradient is taken
+    w.r.t. the garment part of u only (torch autograd). The reference path, for any block structure."""
+
+    def __init__(self, model: GarmentModel, metric: str = "siamese"):
         import torch
 
         self.torch = torch
-        parts = [copy.deepcopy(m).double().eval() for m in (model.net.p2l, model.net.l2m, model.net.style)]
+        nets = [] if metric == "params" else [model.net.p2l, model.net.l2m]
+        if metric == "siamese":
+            nets.append(model.net.style)
+        parts = [copy.deepcopy(m).double().eval() for m in nets]
+        if metric != "siamese":
+            sm = model.style_maps[metric]
+            lin = torch.nn.Linear(sm.proj.shape[0], sm.proj.shape[1]).double()
+            with torch.no_grad():
+                lin.weight.copy_(torch.as_tensor(sm.proj.T))
+                lin.bias.copy_(torch.as_tensor(-sm.x_mean @ sm.proj))
+            parts.append(lin)
         for m in parts:
             for w in m.parameters():
                 w.requires_grad_(False)
@@ -220,55 +263,78 @@ class _TorchPath:
 
 class _NumpyPath:
     """The same function and gradient with numpy float64 and a hand-written backward pass,
-    for the blocks :func:`~garment_ops.learn.model.mlp` builds without LayerNorm (Linear,
-    ReLU, eval-mode BatchNorm as an affine map, Dropout as identity, skip connections).
-    At one body per call torch's per-layer overhead dominates: this is ~10x faster.
-    :meth:`compile` returns None for any other structure (the torch path is used then)."""
+    for the mappings :func:`~garment_ops.learn.model.mlp` builds without LayerNorm (Linear,
+    ReLU, eval-mode BatchNorm as an affine map, Dropout as identity, skip connections, the
+    parallel linear path) and the closed-form maps (one affine layer). At one body per call
+    torch's per-layer overhead dominates: this is ~10x faster. :meth:`compile` returns None
+    for any other structure (the torch path is used then)."""
 
-    def __init__(self, layers: list):
-        self.layers = layers
-        """Per block: (W (out, in), b (out,), relu, scale (out,) or None, shift (out,) or None, skip)."""
+    def __init__(self, stages: list):
+        self.stages = stages
+        """Per mapping: (blocks, linear): blocks a list of (W (out, in), b (out,), relu, scale (out,)
+        or None, shift (out,) or None, skip); linear (W, b) of the parallel linear path or None."""
 
-    @classmethod
-    def compile(cls, model: GarmentModel) -> "_NumpyPath | None":
+    @staticmethod
+    def _layers(seq) -> list | None:
         import torch.nn as nn
 
         layers = []
-        for seq in (model.net.p2l, model.net.l2m, model.net.style):
-            for block in seq:
-                lin, post = getattr(block, "linear", None), getattr(block, "post", None)
-                if not isinstance(lin, nn.Linear) or not isinstance(post, nn.Sequential):
+        for block in seq:
+            lin, post = getattr(block, "linear", None), getattr(block, "post", None)
+            if not isinstance(lin, nn.Linear) or not isinstance(post, nn.Sequential):
+                return None
+            W = lin.weight.detach().double().numpy().copy()
+            bias = lin.bias.detach().double().numpy().copy()
+            relu, scale, shift = False, None, None
+            for i, mod in enumerate(post):
+                if isinstance(mod, nn.ReLU) and i == 0:
+                    relu = True
+                elif isinstance(mod, nn.BatchNorm1d) and relu and scale is None and mod.track_running_stats:
+                    var = mod.running_var.detach().double().numpy()
+                    mean = mod.running_mean.detach().double().numpy()
+                    g = mod.weight.detach().double().numpy() if mod.affine else np.ones_like(var)
+                    beta = mod.bias.detach().double().numpy() if mod.affine else np.zeros_like(var)
+                    scale = g / np.sqrt(var + mod.eps)
+                    shift = beta - mean * scale
+                elif isinstance(mod, nn.Dropout):
+                    continue
+                else:
                     return None
-                W = lin.weight.detach().double().numpy().copy()
-                bias = lin.bias.detach().double().numpy().copy()
-                relu, scale, shift = False, None, None
-                for i, mod in enumerate(post):
-                    if isinstance(mod, nn.ReLU) and i == 0:
-                        relu = True
-                    elif isinstance(mod, nn.BatchNorm1d) and relu and scale is None and mod.track_running_stats:
-                        var = mod.running_var.detach().double().numpy()
-                        mean = mod.running_mean.detach().double().numpy()
-                        g = mod.weight.detach().double().numpy() if mod.affine else np.ones_like(var)
-                        beta = mod.bias.detach().double().numpy() if mod.affine else np.zeros_like(var)
-                        scale = g / np.sqrt(var + mod.eps)
-                        shift = beta - mean * scale
-                    elif isinstance(mod, nn.Dropout):
-                        continue
-                    else:
-                        return None
-                layers.append((W, bias, relu, scale, shift, bool(block.skip)))
-        return cls(layers)
+            layers.append((W, bias, relu, scale, shift, bool(block.skip)))
+        return layers
+
+    @classmethod
+    def compile(cls, model: GarmentModel, metric: str = "siamese") -> "_NumpyPath | None":
+        nets = [] if metric == "params" else [model.net.p2l, model.net.l2m]
+        if metric == "siamese":
+            nets.append(model.net.style)
+        stages = []
+        for seq in nets:
+            blocks, lin = _split(seq)
+            layers = cls._layers(blocks)
+            if layers is None:
+                return None
+            stages.append((layers, None if lin is None else
+                           (lin.weight.detach().double().numpy().copy(), lin.bias.detach().double().numpy().copy())))
+        if metric != "siamese":
+            sm = model.style_maps[metric]
+            stages.append(([(sm.proj.T.copy(), -sm.x_mean @ sm.proj, False, None, None, False)], None))
+        return cls(stages)
 
     def _forward(self, x: np.ndarray, keep: bool):
         tape = []
-        for W, b, relu, scale, shift, skip in self.layers:
-            z = x @ W.T + b
-            mask = z > 0 if relu else None
-            y = z * mask if relu else z
-            if scale is not None:
-                y = y * scale + shift
-            tape.append(mask)
-            x = x + y if skip else y
+        for layers, lin in self.stages:
+            x_in = x
+            for W, b, relu, scale, shift, skip in layers:
+                z = x @ W.T + b
+                mask = z > 0 if relu else None
+                y = z * mask if relu else z
+                if scale is not None:
+                    y = y * scale + shift
+                tape.append(mask)
+                x = x + y if skip else y
+            if lin is not None:
+                x = x + x_in @ lin[0].T + lin[1]
         return x, (tape if keep else None)
 
     def embed(self, u: np.ndarray) -> np.ndarray:
@@ -278,36 +344,52 @@ class _NumpyPath:
         out, tape = self._forward(np.asarray(u, np.float64)[None], True)
         r = out - s0[None]
         g = 2.0 * r
-        for (W, _, relu, scale, _, skip), mask in zip(reversed(self.layers), reversed(tape)):
-            gy = g * scale if scale is not None else g
-            if relu:
-                gy = gy * mask
-            gx = gy @ W
-            g = g + gx if skip else gx
+        t = len(tape)
+        for layers, lin in reversed(self.stages):
+            g_out = g
+            for (W, _, relu, scale, _, skip) in reversed(layers):
+                t -= 1
+                gy = g * scale if scale is not None else g
+                if relu:
+                    gy = gy * tape[t]
+                gx = gy @ W
+                g = g + gx if skip else gx
+            if lin is not None:
+                g = g + g_out @ lin[0]
         return float((r * r).sum()), g[0, gs].copy()
 
 
-def _style_of_design(model: GarmentModel, backend: str = "auto"):
-    """The objective's function object: "numpy" (fast), "torch" (reference), or "auto" (numpy where it applies)."""
+def _style_of_design(model: GarmentModel, backend: str = "auto", metric: str = "siamese"):
+    """The objective's function object of ``metric`` (resolved: "siamese", "mesh" or "params"):
+    backend "numpy" (fast), "torch" (reference), or "auto" (numpy where it applies)."""
     if backend not in ("auto", "numpy", "torch"):
         raise ParameterError(f"backend must be auto, numpy or torch, got {clip(backend)}")
+    metric = _metric(model, metric)
     model.net.eval()
     if backend != "torch":
-        fast = _NumpyPath.compile(model)
+        fast = _NumpyPath.compile(model, metric)
         if fast is not None:
             return fast
         if backend == "numpy":
             raise GarmentError(
                 "this model's blocks have no numpy path (LayerNorm or unknown layers): use backend torch")
-    return _TorchPath(model)
+    return _TorchPath(model, metric)
 
 
-def _optimise(f, u_fixed: np.ndarray, g_slice: slice, target_style: np.ndarray, max_iter: int, proximity: float = 0.0):
-    """L-BFGS-B on the garment part of one unit vector u_fixed (p,), inside [0, 1], from the
-    naive G: squared style distance + proximity * ||x - x_naive||^2. Returns (x (d_G,), scipy result)."""
+def _trust_box(x0: np.ndarray, radius: float) -> list[tuple[float, float]]:
+    """Per garment parameter, the unit-space interval [x0 - radius, x0 + radius] inside [0, 1]."""
+    return [(max(0.0, float(v) - radius), min(1.0, float(v) + radius)) for v in x0]
+
+
+def _optimise(f, u_fixed: np.ndarray, g_slice: slice, target_style: np.ndarray, max_iter: int, proximity: float = 0.0,
+              radius: float = 1.0):
+    """L-BFGS-B on the garment part of one unit vector u_fixed (p,), from the naive G, inside
+    the trust box :func:`_trust_box` (radius 1: all of [0, 1]): squared style distance +
+    proximity * ||x - x_naive||^2. Returns (x (d_G,), scipy result)."""
     from scipy.optimize import minimize
 
     x0 = np.clip(u_fixed[g_slice], 0.0, 1.0)
+    box = _trust_box(x0, radius)
 
     def fun(x: np.ndarray):
         u = u_fixed.copy()
@@ -318,10 +400,10 @@ def _optimise(f, u_fixed: np.ndarray, g_slice: slice, target_style: np.ndarray, 
             loss, grad = loss + proximity * float(dx @ dx), grad + 2.0 * proximity * dx
         return loss, grad
 
-    res = minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * len(x0),
+    res = minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=box,
                    options={"maxiter": max_iter, "ftol": FTOL, "gtol": GTOL, "maxcor": 10})
-    return np.clip(res.x, 0.0, 1.0), res
-
+    lo, hi = np.array([b[0] for b in box]), np.array([b[1] for b in box])
+    return np.clip(res.x, lo, hi), res
 
 # ---------------------------------------------------------------- sewability
 
@@ -371,7 +453,8 @@ def _checked_design(model: GarmentModel, params, material, betas):
 
 def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter: int = DEFAULT_MAX_ITER,
              proximity: float = DEFAULT_PROXIMITY, check_sewable: bool = True, resolution: str = "coarse",
-             backend: str = "auto") -> list[RetargetResult]:
+             backend: str = "auto", metric: str = "auto", trust_radius: float = DEFAULT_TRUST_RADIUS
+             ) -> list[RetargetResult]:
     """Retarget the design (G, material, B) to each target body, keeping its style.
 
     model: the garment type's :class:`GarmentModel`.
@@ -390,6 +473,10 @@ def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter:
     resolution: template resolution of that check ("coarse" or "default").
     backend: how the objective's gradient is computed: "auto" (numpy where the blocks allow,
         else torch), "numpy" or "torch" (autograd on float64 copies; the reference).
+    metric: the style metric (:data:`METRICS`): "auto" takes the model's closed-form
+        :data:`DEFAULT_METRIC` map, or the Siamese network for a model without maps.
+    trust_radius: in (0, 1]: each garment parameter of G' stays within this much of the naive
+        G in unit space (its range is 1), inside the parameter box.
 
     Returns one :class:`RetargetResult` per target, in order. Raises :class:`ParameterError`
     (a :class:`GarmentError`) naming the problem for unknown names, non-numbers, NaN, values
@@ -400,12 +487,15 @@ def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter:
         raise ParameterError(f"proximity must be a number in [0, 1e6], got {clip(proximity)}")
     if resolution not in ("coarse", "default"):
         raise ParameterError(f"resolution must be coarse or default, got {clip(resolution)}")
+    if isinstance(trust_radius, bool) or not isinstance(trust_radius, (int, float)) or not 0.0 < float(trust_radius) <= 1.0:
+        raise ParameterError(f"trust_radius must be a number in (0, 1], got {clip(trust_radius)}")
+    metric = _metric(model, metric)
     g, mat, b = _checked_design(model, params, material, betas)
     tb = _target_betas(targets)
     sp = model.space
     gs = sp.slices()["garment"]
     mat_dict = {s["name"]: float(v) for s, v in zip(sp.material_specs, mat)}
-    f = _style_of_design(model, backend)
+    f = _style_of_design(model, backend, metric)
     s0 = f.embed(sp.normalise(g[None], mat[None], b[None]))[0]
     if check_sewable:
         from garment_ops.body import make_body, measure
@@ -414,7 +504,7 @@ def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter:
     for bt in tb:
         u = sp.normalise(g[None], mat[None], bt[None])[0]
         x0 = np.clip(u[gs], 0.0, 1.0)
-        x, res = _optimise(f, u, gs, s0, max_iter, float(proximity))
+        x, res = _optimise(f, u, gs, s0, max_iter, float(proximity), float(trust_radius))
 
         def dist(xg: np.ndarray) -> float:
             uu = u.copy()
@@ -456,5 +546,5 @@ def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter:
         naive = model.from_params(g, mat, bt)
         out.append(RetargetResult(
             {s["name"]: float(v) for s, v in zip(sp.param_specs, gu)}, dict(mat_dict), bt.copy(), verts, naive,
-            d_opt, d_naive, int(res.nit), int(res.nfev), bool(res.success), sewable, fallback, note))
+            d_opt, d_naive, int(res.nit), int(res.nfev), bool(res.success), sewable, fallback, note, metric))
     return out

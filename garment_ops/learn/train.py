@@ -310,7 +310,7 @@ def fit(model: GarmentModel, train: Samples, val: Samples, cfg: TrainConfig, ctx
         baseline.to("cpu").eval()
 
     # the Siamese metric and the NN bank see the whole train part: gather the shards
-    parts = ctx.all_gather((tr.m, tr.hog_clean, tr.p, None if va is None else (va.m, va.hog_clean)))
+    parts = ctx.all_gather((tr.m, tr.hog_clean, tr.p, None if va is None else (va.m, va.hog_clean, va.p)))
     m_all = np.concatenate([q[0] for q in parts])
     h_all = np.concatenate([q[1] for q in parts])
     p_all = np.concatenate([q[2] for q in parts])
@@ -320,6 +320,8 @@ def fit(model: GarmentModel, train: Samples, val: Samples, cfg: TrainConfig, ctx
         vm = np.concatenate([v[0] for v in vparts]) if vparts else None
         vh = np.concatenate([v[1] for v in vparts]) if vparts else None
         style = train_style(model, m_all, h_all, cfg, vm, vh, log=ctx.log)
+    if ctx.rank == 0:
+        style.update(_fit_style_maps(model, p_all, h_all, vparts, ctx))
     model.net.eval()
     bank = {"hog": h_all.astype(np.float16), "p_unit": p_all.astype(np.float32), "m": m_all.astype(np.float32)}
     return FitResult(model, history, int(best["epoch"]), len(history), stopped, baseline, bank, style,
@@ -499,6 +501,22 @@ def train_style(model: GarmentModel, m: np.ndarray, hog: np.ndarray, cfg: TrainC
         out["style_val_corr"] = _style_corr(model, val_m, val_hog)
     log(f"train {model.garment_type}: style metric, {cfg.style_epochs} epochs, correlation with HOG distances "
         f"{out['style_train_corr']:.3f} (train)" + (f", {out['style_val_corr']:.3f} (validation)" if "style_val_corr" in out else ""))
+    return out
+
+
+def _fit_style_maps(model: GarmentModel, p: np.ndarray, hog: np.ndarray, vparts: list, ctx: Context) -> dict:
+    """The closed-form style maps (:mod:`.stylemap`) on the train part; figures on the validation part."""
+    from .stylemap import fit_model_style_maps
+
+    vp = np.concatenate([v[2] for v in vparts]) if vparts else None
+    vh = np.concatenate([v[1] for v in vparts]) if vparts else None
+    maps = fit_model_style_maps(model, p, hog, vp, vh)
+    out = {}
+    for sp, sm in maps.items():
+        out.update({f"style_map_{sp}_{k}": v for k, v in sm.figures.items()})
+    ctx.log(f"train {model.garment_type}: closed-form style maps, correlation with HOG distances "
+            + ", ".join(f"{sp} {sm.figures['train_corr']:.3f} (train) {sm.figures.get('val_corr', float('nan')):.3f} (validation)"
+                        for sp, sm in maps.items()))
     return out
 
 
