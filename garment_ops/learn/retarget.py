@@ -105,7 +105,7 @@ class RetargetResult:
     note: str = ""
     """Why a fallback happened (the pattern module's message), empty otherwise."""
     metric: str = "siamese"
-    """The style metric minimised and reported: "params", "mesh" (the closed-form maps) or "siamese"."""
+    """The style metric minimised and reported: "params", "mesh" (the closed-form maps), "siamese" or "both"."""
 
     def to_dict(self) -> dict:
         """JSON-ready figures (no meshes)."""
@@ -187,9 +187,10 @@ def _max_iter(value: Any) -> int:
 # ---------------------------------------------------------------- the objective
 
 
-METRICS = ("auto", "params", "mesh", "siamese")
+METRICS = ("auto", "params", "mesh", "siamese", "both")
 """Style metrics retargeting can minimise: a closed-form map of the model (:mod:`.stylemap`) of P
-("params") or of the predicted mesh ("mesh"), the Siamese network ("siamese"), or "auto"."""
+("params") or of the predicted mesh ("mesh"), the Siamese network ("siamese"), the two embeddings
+"siamese" and "params" side by side ("both": squared distances add), or "auto"."""
 
 
 def _metric(model: GarmentModel, metric: str) -> str:
@@ -200,8 +201,8 @@ def _metric(model: GarmentModel, metric: str) -> str:
     maps = getattr(model, "style_maps", {}) or {}
     if metric == "auto":
         return DEFAULT_METRIC if DEFAULT_METRIC in maps else "siamese"
-    if metric != "siamese" and metric not in maps:
-        raise ParameterError(f"this {model.garment_type} model has no {metric} style map "
+    if metric != "siamese" and (metric if metric != "both" else "params") not in maps:
+        raise ParameterError(f"this {model.garment_type} model has no {'params' if metric == 'both' else metric} style map "
                              "(fit one with python -m workflows.style_map)")
     return metric
 
@@ -359,12 +360,37 @@ class _NumpyPath:
         return float((r * r).sum()), g[0, gs].copy()
 
 
+class _Both:
+    """Two objective paths side by side: the embedding is their concatenation, so squared
+    distances (and their gradients) add."""
+
+    def __init__(self, parts: list):
+        self.parts = parts
+        self.widths: list[int] = []
+
+    def embed(self, u: np.ndarray) -> np.ndarray:
+        es = [p.embed(u) for p in self.parts]
+        self.widths = [e.shape[1] for e in es]
+        return np.concatenate(es, 1)
+
+    def loss_grad(self, u: np.ndarray, gs: slice, s0: np.ndarray) -> tuple[float, np.ndarray]:
+        if not self.widths:
+            self.embed(u)
+        loss, grad, at = 0.0, 0.0, 0
+        for p, w in zip(self.parts, self.widths):
+            lo, g = p.loss_grad(u, gs, s0[at:at + w])
+            loss, grad, at = loss + lo, grad + g, at + w
+        return loss, grad
+
+
 def _style_of_design(model: GarmentModel, backend: str = "auto", metric: str = "siamese"):
-    """The objective's function object of ``metric`` (resolved: "siamese", "mesh" or "params"):
+    """The objective's function object of ``metric`` (resolved: "siamese", "mesh", "params" or "both"):
     backend "numpy" (fast), "torch" (reference), or "auto" (numpy where it applies)."""
     if backend not in ("auto", "numpy", "torch"):
         raise ParameterError(f"backend must be auto, numpy or torch, got {clip(backend)}")
     metric = _metric(model, metric)
+    if metric == "both":
+        return _Both([_style_of_design(model, backend, "siamese"), _style_of_design(model, backend, "params")])
     model.net.eval()
     if backend != "torch":
         fast = _NumpyPath.compile(model, metric)
