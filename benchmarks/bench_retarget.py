@@ -1,7 +1,7 @@
 """Does retargeting keep a design's look? Simulated check and latency of style-preserving retargeting.
 
     python benchmarks/bench_retarget.py [--store ../shared/datasets/train-v1.zarr] [--type skirt]
-        [--k 6] [--bodies 2] [--body-seed 1000] (--model DIR | --mlflow-uri URI [--alias production])
+        [--k 6] [--offset 0] [--bodies 2] [--body-seed 1000] (--model DIR | --mlflow-uri URI [--alias production])
         [--max-iter 50] [--proximity W .. | --variants METRIC:PROXIMITY:RADIUS ..] [--budget-s 150] [--json]
 
 For each of the first ``--k`` ok samples of the store's test split (design G, material, body B,
@@ -14,8 +14,8 @@ of seeds ``body-seed + k * bodies + j``):
   sketch (the sample's own, drawn from its drape on B).
 
 Reports how often the retargeted drape's sketch is closer in HOG to the original than the naive
-one's (the paper's claim; target >= 80 %), the same on the model's predicted drapes (no
-simulation), the style distances, and ms per retarget on one thread: the optimisation alone
+one's (the paper's claim, 80 %; issue 21's target >= 60 % in every type), the same on the model's
+predicted drapes (no simulation), the style distances, and ms per retarget on one thread: the optimisation alone
 and with the sewability check (a body measurement and a pattern build per body). Because HOG
 of a clean sketch follows every fold line (measured: moving the body 5 % of the way to B'
 already costs 2-4 of the ~6 a whole new body costs), it also reports a geometric check that
@@ -46,6 +46,7 @@ def main(argv=None) -> int:
     p.add_argument("--store", default=str(DEFAULT_STORE))
     p.add_argument("--type", default="skirt", choices=("shirt", "skirt", "kimono"))
     p.add_argument("--k", type=int, default=6, help="test samples")
+    p.add_argument("--offset", type=int, default=0, help="skip this many test samples first (new designs for a second run)")
     p.add_argument("--bodies", type=int, default=2, help="target bodies per sample")
     p.add_argument("--body-seed", type=int, default=1000)
     p.add_argument("--model", metavar="DIR", help="a model folder or a folder of <type>/ model folders")
@@ -87,7 +88,7 @@ def main(argv=None) -> int:
         variants = {f"{float(v):g}": {"proximity": float(v)}
                     for v in (args.proximity if args.proximity is not None else [DEFAULT_PROXIMITY])}
     idx = index_store(args.store, args.type)
-    rows_idx = idx.test[: args.k]
+    rows_idx = idx.test[args.offset: args.offset + args.k]
     s = read_samples(args.store, args.type, rows_idx)
     resolution = idx.attrs.get("resolution", "coarse")
     faces = model.template.faces
@@ -125,7 +126,7 @@ def main(argv=None) -> int:
     rows = []
     t_start = time.perf_counter()
     for i in range(len(s)):
-        seeds = [args.body_seed + i * args.bodies + j for j in range(args.bodies)]
+        seeds = [args.body_seed + (args.offset + i) * args.bodies + j for j in range(args.bodies)]
         targets = np.stack([sample_betas(np.random.default_rng(sd)) for sd in seeds])
         g, mat, b = s.params[i], s.material[i], s.betas[i]
         h_orig = hog(s.sketches[i, 0])  # the sample's own clean sketch (its drape on B)
@@ -209,7 +210,7 @@ def main(argv=None) -> int:
         print(f" {r['sample']:>6} {r['body']:>4}  {_f(r.get('hog_sim_naive')):>6} ({r['hog_pred_naive']:.2f}){cells}")
     for v, o in out["variants"].items():
         print(f"{v} (metric {o['metric']}): retargeted sketch closer to the original than the naive one: simulated "
-              f"{_pct(o['simulated_closer_pct'])} ({o['simulated_closer'][0]} of {o['simulated_closer'][1]}; target >= 80 %), "
+              f"{_pct(o['simulated_closer_pct'])} ({o['simulated_closer'][0]} of {o['simulated_closer'][1]}; target >= 60 %), "
               f"predicted {_pct(o['predicted_closer_pct'])} ({o['predicted_closer'][0]} of {o['predicted_closer'][1]}); "
               f"mean HOG distance {_f(o['mean_hog_sim'])} (naive {_f(out['mean_hog_sim_naive'])}); style distance "
               f"{o['mean_style']:.3f} (naive {o['mean_style_naive']:.3f}); {o['ms_per_retarget']:.0f} ms per body on one "

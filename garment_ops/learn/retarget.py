@@ -63,8 +63,9 @@ GTOL = 1e-8
 """... or when the largest projected gradient component is below this."""
 DEFAULT_PROXIMITY = 0.0
 """Weight of the proximal term (see :func:`retarget`)."""
-DEFAULT_METRIC = "params"
-"""The closed-form map "auto" uses when the model has it (see the module docstring)."""
+DEFAULT_METRIC = "siamese"
+"""What "auto" minimises (chosen by the simulated check, see the module docstring; a closed-form
+map falls back to "siamese" on a model that does not have it)."""
 DEFAULT_TRUST_RADIUS = 0.25
 """Half-width of the trust box round the naive G, per garment parameter, in unit space (1: the whole box)."""
 BISECT_STEPS = 10
@@ -194,13 +195,13 @@ METRICS = ("auto", "params", "mesh", "siamese", "both")
 
 
 def _metric(model: GarmentModel, metric: str) -> str:
-    """The metric a call uses: "auto" is DEFAULT_METRIC when the model has that map, else "siamese"
-    (models trained before the maps existed)."""
+    """The metric a call uses: "auto" is DEFAULT_METRIC (a map only when the model has it, else
+    "siamese": models trained before the maps existed)."""
     if metric not in METRICS:
         raise ParameterError(f"metric must be one of {', '.join(METRICS)}, got {clip(metric)}")
     maps = getattr(model, "style_maps", {}) or {}
     if metric == "auto":
-        return DEFAULT_METRIC if DEFAULT_METRIC in maps else "siamese"
+        return DEFAULT_METRIC if DEFAULT_METRIC == "siamese" or DEFAULT_METRIC in maps else "siamese"
     if metric != "siamese" and (metric if metric != "both" else "params") not in maps:
         raise ParameterError(f"this {model.garment_type} model has no {'params' if metric == 'both' else metric} style map "
                              "(fit one with python -m workflows.style_map)")
@@ -499,8 +500,8 @@ def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter:
     resolution: template resolution of that check ("coarse" or "default").
     backend: how the objective's gradient is computed: "auto" (numpy where the blocks allow,
         else torch), "numpy" or "torch" (autograd on float64 copies; the reference).
-    metric: the style metric (:data:`METRICS`): "auto" takes the model's closed-form
-        :data:`DEFAULT_METRIC` map, or the Siamese network for a model without maps.
+    metric: the style metric (:data:`METRICS`): "auto" is :data:`DEFAULT_METRIC`; "params",
+        "mesh" and "both" need the model's closed-form maps (``model.style_maps``).
     trust_radius: in (0, 1]: each garment parameter of G' stays within this much of the naive
         G in unit space (its range is 1), inside the parameter box.
 
