@@ -4,31 +4,49 @@ A design is (G, material, B): garment parameters in their units, material, and t
 was made for. Dressing another body B' with the same G (the *naive* retarget) keeps the
 numbers but not always the look, because the parameters are relative to body measurements
 and the cloth falls differently on another figure. Retargeting looks for the G' whose drape
-on B' looks most like the original drape on B, as the Siamese style metric 𝒢 of the model
-measures it (its distances follow the HOG distances of the sketches):
+on B' looks most like the original drape on B, as a style metric E measures it (distances that
+follow the HOG distances of the sketches, which are drawn at body scale: another body
+legitimately changes the sketch):
 
-    G' = argmin_{G' in box} || 𝒢(f_L2M(f_P2L(G', mat, B'))) - 𝒢(f_L2M(f_P2L(G, mat, B))) ||
+    G' = argmin_{G' in T} || E(G', mat, B') - E(G, mat, B) ||
 
-The search runs in the model's normalised unit space (every garment parameter in [0, 1] by
-its declared range, so the box is [0, 1]^d_G) with L-BFGS-B (scipy), starting from the naive
-G; material and B' stay fixed. An optional proximal term ``proximity * ||u_G' - u_G||^2``
-keeps G' near the naive G (default 0: the paper's objective). The objective and its gradient
-with respect to the garment part of the input only are evaluated in float64 on the networks
-in eval mode: a hand-written numpy backward pass through the linear blocks (checked against
-torch autograd, which remains the fallback for other block types). Each target body is its
-own optimisation (the objective is a sum of independent terms), so a body's result does not
-depend on the other bodies of the batch, and the same input gives the same output.
+E (``metric``): "siamese", the Siamese network 𝒢 on the predicted drape 𝒢(f_L2M(f_P2L(.)))
+(the paper's); "params" or "mesh", the closed-form ridge maps of :mod:`.stylemap` of P or of the
+predicted mesh; "both", "siamese" and "params" side by side. T, the trust box: every garment
+parameter within ``trust_radius`` of the naive G in the model's unit space (each range is 1),
+inside the parameter box. The search runs there with L-BFGS-B (scipy), starting from the naive
+G; material and B' stay fixed. An optional proximal term ``proximity * ||u_G' - u_G||^2`` pulls
+G' towards the naive G (default 0). The objective and its gradient with respect to the garment
+part of the input only are evaluated in float64 on the networks in eval mode: a hand-written
+numpy backward pass through the linear blocks and their parallel linear paths (checked against
+torch autograd, which remains the fallback for other block types). Each target body is its own
+optimisation, so a body's result does not depend on the other bodies of the batch, and the same
+input gives the same output.
 
-What it achieves, measured (``benchmarks/bench_retarget.py``, the production skirt model of
-the 214-drape store, 6 test designs x 2 new bodies, each drape simulated with Newton): in the
-model's own space retargeting works (the style distance falls 0.40 -> 0.24 and the framed
-geometry of the predicted drape moves 35 % closer to the predicted source), but the simulated
-drapes of G' are *not* closer to the original than those of the naive G: the retargeted
-sketch was closer in HOG in 3 of 12 (proximity 0), 5 of 12 (0.3 and 1); kimono 2 / 3 of 6,
-shirt 0 / 1 of 6 (proximity 0 / 1), and the fold-blind framed geometry agrees. The model's own
-error on the source (3.7 % of the sketch diagonal, framed) is larger than what the new body
-changes (2.4 %), so corrections computed through it do not survive simulation; a larger
-proximity does less harm by doing less.
+What it achieves, measured (``benchmarks/bench_retarget.py --store train-v2-body.zarr``, the
+candidate models of that store, its first 4 test designs x 2 new bodies per type, every drape
+simulated with Newton; retargeted sketch closer in HOG to the original than the naive one's):
+
+    ==============================  ======  ======  ======
+    metric:proximity:trust_radius   shirt   skirt   kimono
+    ==============================  ======  ======  ======
+    siamese:0:1 (before)            8 / 8   5 / 8   6 / 8
+    params:0:0.25                   8 / 8   3 / 8   5 / 8
+    mesh:0:0.25                     7 / 8   3 / 8   5 / 8
+    siamese:0:0.25 (the default)    8 / 8   4 / 8   KIMONO
+    both:0:0.25                     8 / 8   4 / 8   KIMONOBOTH
+    ==============================  ======  ======  ======
+
+SKIRT3
+
+With sketches at body scale the body change is a large, systematic part of the naive design's
+HOG distance (5-6 of the ~7.6 between two training sketches), and the network's correction
+survives simulation on most pairs; the losses are designs on bodies close to their own (naive
+distance 3.5-4.1, where any change of G re-arranges folds by as much as it corrects) and one
+skirt (#72) on which every metric made it worse. The closed-form maps are smoother but see
+less (a linear HOG predictor explains less of a body change) and move less. On these models
+the Siamese distance was not driven to zero (it fell 0.44 -> 0.31 on skirts, 0.60 -> 0.51 on
+shirts), unlike the earlier fit-framed models.
 
 Each G' is then checked with the pattern module (``make_sample`` on B': the pattern must be
 buildable and sewable); if it is not, the result falls back along the segment naive G -> G'

@@ -2,11 +2,26 @@
 of the clean sketches, whose distances are predicted sketch (HOG) distances.
 
 The Siamese 𝒢 of :mod:`.train` fits pair distances of training drapes very well (Pearson 0.97-0.98
-with their HOG distances) but less so on validation pairs (0.79-0.89 on the body-framed
-train-v2 models), and retargeting drove it to ~1e-6 along directions the sketch does not see.
-A linear map cannot be driven to zero along a direction unless that direction leaves the
-predicted sketch unchanged, and a ridge fit whose penalty is chosen by cross-validation
-generalises: its validation correlation is as high as its training one (measured below).
+with their HOG distances) but less so on validation pairs. A linear map cannot be driven to zero
+along a direction unless that direction leaves the predicted sketch unchanged, and a ridge fit
+whose penalty is chosen by cross-validation generalises. Measured on the candidate models of
+train-v2-body (train part / validation part, Pearson correlation of distances over pairs):
+
+    ============  ===============  ==============  ====================  ==============
+    type          Siamese on the   Siamese on the  params map            mesh map
+                  simulated mesh   predicted mesh  (P)                   (predicted M)
+    ============  ===============  ==============  ====================  ==============
+    shirt         0.980 / 0.794    0.873 / 0.842   0.806 / 0.781         0.834 / 0.788
+    skirt         0.968 / 0.892    0.770 / 0.825   0.693 / 0.741         0.750 / 0.779
+    kimono        0.983 / 0.809    0.942 / 0.905   0.889 / 0.865         0.898 / 0.873
+    ============  ===============  ==============  ====================  ==============
+
+The maps keep their training figure on validation pairs; the Siamese network does not on
+simulated meshes, but retargeting applies it to the model's *predicted* meshes, where it
+generalises too and is the better correlated of the three (validation 0.83-0.91). In the
+simulated check (:mod:`.retarget`) the maps alone won fewer skirts than the Siamese network,
+so retargeting's default stays the network, in a trust box; the maps are its alternatives
+("params", "mesh", and "both" beside the network).
 
 Two spaces, chosen per call (both fitted at the end of training, or afterwards from a model
 and its store with ``python -m workflows.style_map``):
