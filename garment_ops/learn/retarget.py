@@ -30,23 +30,29 @@ simulated with Newton; retargeted sketch closer in HOG to the original than the 
     ==============================  ======  ======  ======
     metric:proximity:trust_radius   shirt   skirt   kimono
     ==============================  ======  ======  ======
-    siamese:0:1 (before)            8 / 8   5 / 8   6 / 8
+    siamese:0:1 (the default)       8 / 8   5 / 8   6 / 8
     params:0:0.25                   8 / 8   3 / 8   5 / 8
     mesh:0:0.25                     7 / 8   3 / 8   5 / 8
-    siamese:0:0.25 (the default)    8 / 8   4 / 8   KIMONO
-    both:0:0.25                     8 / 8   4 / 8   KIMONOBOTH
+    siamese:0:0.25                  8 / 8   4 / 8   5 / 8
+    both:0:0.25                     8 / 8   4 / 8   6 / 8
     ==============================  ======  ======  ======
 
-SKIRT3
+Mean HOG distance to the original sketch (naive 6.02 / 4.94 / 5.29): siamese:0:1 5.40 / 4.77 / 4.84,
+siamese:0:0.25 5.13 / 5.03 / 4.89, both:0:0.25 5.39 / 4.91 / 4.82. On the next 4 test skirts (``--offset
+4``; one pair's drapes failed) siamese:0:1 and siamese:0:0.25 were both closer in 7 of 7 (mean
+4.67 and 4.93 against naive 5.64): over the 15 skirt pairs 12 and 11. The trust box at 0.25 wins
+no more pairs than the whole box (24 of 31 against 26 of 31), so the default is the Siamese network
+on the whole box (:data:`DEFAULT_TRUST_RADIUS`), 170-375 ms of CPU per body (17-47 L-BFGS-B
+iterations); ``trust_radius`` and the maps stay available.
 
 With sketches at body scale the body change is a large, systematic part of the naive design's
-HOG distance (5-6 of the ~7.6 between two training sketches), and the network's correction
-survives simulation on most pairs; the losses are designs on bodies close to their own (naive
+HOG distance (4.9-6.0 on average against 6.9-7.6 between two typical training sketches), and the
+network's correction survives simulation on most pairs; the losses are designs on bodies close to their own (naive
 distance 3.5-4.1, where any change of G re-arranges folds by as much as it corrects) and one
 skirt (#72) on which every metric made it worse. The closed-form maps are smoother but see
 less (a linear HOG predictor explains less of a body change) and move less. On these models
 the Siamese distance was not driven to zero (it fell 0.44 -> 0.31 on skirts, 0.60 -> 0.51 on
-shirts), unlike the earlier fit-framed models.
+shirts), unlike what issue 21 saw with the earlier fit-framed models (1e-6 to 1e-8).
 
 Each G' is then checked with the pattern module (``make_sample`` on B': the pattern must be
 buildable and sewable); if it is not, the result falls back along the segment naive G -> G'
@@ -84,8 +90,10 @@ DEFAULT_PROXIMITY = 0.0
 DEFAULT_METRIC = "siamese"
 """What "auto" minimises (chosen by the simulated check, see the module docstring; a closed-form
 map falls back to "siamese" on a model that does not have it)."""
-DEFAULT_TRUST_RADIUS = 0.25
-"""Half-width of the trust box round the naive G, per garment parameter, in unit space (1: the whole box)."""
+DEFAULT_TRUST_RADIUS = 1.0
+"""Half-width of the trust box round the naive G, per garment parameter, in unit space (1: the whole
+box). Measured in simulation (module docstring): 0.25 won no more pairs than the whole box (24 of 31
+against 26 of 31 closer than naive), so the default leaves the box to the parameter ranges."""
 BISECT_STEPS = 10
 """Bisection steps on naive -> G' when G' is not sewable (the stop is within 2^-10 of the segment)."""
 

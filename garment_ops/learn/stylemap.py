@@ -20,8 +20,8 @@ The maps keep their training figure on validation pairs; the Siamese network doe
 simulated meshes, but retargeting applies it to the model's *predicted* meshes, where it
 generalises too and is the better correlated of the three (validation 0.83-0.91). In the
 simulated check (:mod:`.retarget`) the maps alone won fewer skirts than the Siamese network,
-so retargeting's default stays the network, in a trust box; the maps are its alternatives
-("params", "mesh", and "both" beside the network).
+so retargeting's default stays the network; the maps are its alternatives ("params", "mesh",
+and "both" beside the network).
 
 Two spaces, chosen per call (both fitted at the end of training, or afterwards from a model
 and its store with ``python -m workflows.style_map``):
