@@ -266,6 +266,9 @@ class GarmentModel:
         self._pca_mean = torch.tensor(np.array(pca.mean, np.float32))
         self._pca_comp = torch.tensor(np.array(pca.components, np.float32))
         self.net.eval()
+        self.style_maps: dict = {}
+        """Closed-form style metrics by space ({"params"|"mesh": :class:`~.stylemap.StyleMap`}): fitted at the
+        end of training or by ``python -m workflows.style_map``; empty for older models."""
 
     # ------------------------------------------------------------ sketches
     def sketch_identity(self) -> dict:
@@ -330,7 +333,12 @@ class GarmentModel:
     # ------------------------------------------------------------ queries
     def encode_sketch(self, sketches: np.ndarray) -> np.ndarray:
         """(n, S, S) or (S, S) sketches -> (n, K) latent codes."""
-        return self._run(self.net.sketch_latent, self.sketch_inputs(sketches))
+        return self.encode_features(self.sketch_inputs(sketches))
+
+    def encode_features(self, x: np.ndarray) -> np.ndarray:
+        """What :meth:`sketch_inputs` made of n sketches (HOG (n, 6084) or CNN images) ->
+        (n, K) latent codes: the sketch encoder alone."""
+        return self._run(self.net.sketch_latent, x)
 
     def encode_params(self, params, material, betas) -> np.ndarray:
         """P in units ((n, d_G), (n, 3), (n, 10)) -> (n, K) latent codes."""
@@ -351,8 +359,13 @@ class GarmentModel:
 
     def from_sketch(self, image: np.ndarray) -> tuple[dict, dict, np.ndarray, np.ndarray]:
         """One (S, S) sketch -> (params, material, betas (10,), verts (V, 3) metres)."""
-        p = self.decode(self.encode_sketch(image))[0]
+        p = self.from_sketches(image)[0]
         return p.params, p.material, p.betas, p.verts
+
+    def from_sketches(self, sketches: np.ndarray) -> list[Prediction]:
+        """(n, S, S) sketches -> n Predictions in one pass of the networks (the service
+        batches concurrent queries through this; each answer is the one-sketch answer)."""
+        return self.decode(self.encode_sketch(sketches))
 
     def from_params(self, params, material, betas) -> np.ndarray:
         """(G, material, B) -> draped verts (V, 3) metres, or (n, V, 3) for batches.
@@ -363,6 +376,10 @@ class GarmentModel:
         m = self._run(lambda x: self.net.l2m(self.net.p2l(x)), self.space.normalise(g, mat, b))
         v = self.m_to_verts(m)
         return v[0] if single else v
+
+    def predicted_m(self, p_unit: np.ndarray) -> np.ndarray:
+        """(n, p) unit P -> (n, k) float64: the M (scaled PCA coefficients) f_L2M(f_P2L(P)) predicts."""
+        return self._run(lambda x: self.net.l2m(self.net.p2l(x)), np.atleast_2d(p_unit)).astype(np.float64)
 
     def _coerce(self, params, material, betas):
         def vec(x, specs, what):
@@ -421,6 +438,9 @@ class GarmentModel:
                             pca_variance=self.pca.variance, coef_lo=self.pca.coef_lo, coef_hi=self.pca.coef_hi,
                             faces=self.template.faces, uv=self.template.uv)
         torch.save(self.net.state_dict(), d / "weights.pt")
+        from .stylemap import save_style_maps
+
+        save_style_maps(self.style_maps, d)
         return d
 
     @classmethod
@@ -446,6 +466,9 @@ class GarmentModel:
         model = cls(state["garment_type"], cfg, space, pca, Template(a["faces"], a["uv"]), state["sketch_px"], state["meta"])
         model.net.load_state_dict(torch.load(d / "weights.pt", map_location="cpu", weights_only=True))
         model.net.eval()
+        from .stylemap import load_style_maps
+
+        model.style_maps = load_style_maps(d)
         return model
 
 

@@ -4,31 +4,55 @@ A design is (G, material, B): garment parameters in their units, material, and t
 was made for. Dressing another body B' with the same G (the *naive* retarget) keeps the
 numbers but not always the look, because the parameters are relative to body measurements
 and the cloth falls differently on another figure. Retargeting looks for the G' whose drape
-on B' looks most like the original drape on B, as the Siamese style metric 𝒢 of the model
-measures it (its distances follow the HOG distances of the sketches):
+on B' looks most like the original drape on B, as a style metric E measures it (distances that
+follow the HOG distances of the sketches, which are drawn at body scale: another body
+legitimately changes the sketch):
 
-    G' = argmin_{G' in box} || 𝒢(f_L2M(f_P2L(G', mat, B'))) - 𝒢(f_L2M(f_P2L(G, mat, B))) ||
+    G' = argmin_{G' in T} || E(G', mat, B') - E(G, mat, B) ||
 
-The search runs in the model's normalised unit space (every garment parameter in [0, 1] by
-its declared range, so the box is [0, 1]^d_G) with L-BFGS-B (scipy), starting from the naive
-G; material and B' stay fixed. An optional proximal term ``proximity * ||u_G' - u_G||^2``
-keeps G' near the naive G (default 0: the paper's objective). The objective and its gradient
-with respect to the garment part of the input only are evaluated in float64 on the networks
-in eval mode: a hand-written numpy backward pass through the linear blocks (checked against
-torch autograd, which remains the fallback for other block types). Each target body is its
-own optimisation (the objective is a sum of independent terms), so a body's result does not
-depend on the other bodies of the batch, and the same input gives the same output.
+E (``metric``): "siamese", the Siamese network 𝒢 on the predicted drape 𝒢(f_L2M(f_P2L(.)))
+(the paper's); "params" or "mesh", the closed-form ridge maps of :mod:`.stylemap` of P or of the
+predicted mesh; "both", "siamese" and "params" side by side. T, the trust box: every garment
+parameter within ``trust_radius`` of the naive G in the model's unit space (each range is 1),
+inside the parameter box. The search runs there with L-BFGS-B (scipy), starting from the naive
+G; material and B' stay fixed. An optional proximal term ``proximity * ||u_G' - u_G||^2`` pulls
+G' towards the naive G (default 0). The objective and its gradient with respect to the garment
+part of the input only are evaluated in float64 on the networks in eval mode: a hand-written
+numpy backward pass through the linear blocks and their parallel linear paths (checked against
+torch autograd, which remains the fallback for other block types). Each target body is its own
+optimisation, so a body's result does not depend on the other bodies of the batch, and the same
+input gives the same output.
 
-What it achieves, measured (``benchmarks/bench_retarget.py``, the production skirt model of
-the 214-drape store, 6 test designs x 2 new bodies, each drape simulated with Newton): in the
-model's own space retargeting works (the style distance falls 0.40 -> 0.24 and the framed
-geometry of the predicted drape moves 35 % closer to the predicted source), but the simulated
-drapes of G' are *not* closer to the original than those of the naive G: the retargeted
-sketch was closer in HOG in 3 of 12 (proximity 0), 5 of 12 (0.3 and 1); kimono 2 / 3 of 6,
-shirt 0 / 1 of 6 (proximity 0 / 1), and the fold-blind framed geometry agrees. The model's own
-error on the source (3.7 % of the sketch diagonal, framed) is larger than what the new body
-changes (2.4 %), so corrections computed through it do not survive simulation; a larger
-proximity does less harm by doing less.
+What it achieves, measured (``benchmarks/bench_retarget.py --store train-v2-body.zarr``, the
+candidate models of that store, its first 4 test designs x 2 new bodies per type, every drape
+simulated with Newton; retargeted sketch closer in HOG to the original than the naive one's):
+
+    ==============================  ======  ======  ======
+    metric:proximity:trust_radius   shirt   skirt   kimono
+    ==============================  ======  ======  ======
+    siamese:0:1 (the default)       8 / 8   5 / 8   6 / 8
+    params:0:0.25                   8 / 8   3 / 8   5 / 8
+    mesh:0:0.25                     7 / 8   3 / 8   5 / 8
+    siamese:0:0.25                  8 / 8   4 / 8   5 / 8
+    both:0:0.25                     8 / 8   4 / 8   6 / 8
+    ==============================  ======  ======  ======
+
+Mean HOG distance to the original sketch (naive 6.02 / 4.94 / 5.29): siamese:0:1 5.40 / 4.77 / 4.84,
+siamese:0:0.25 5.13 / 5.03 / 4.89, both:0:0.25 5.39 / 4.91 / 4.82. On the next 4 test skirts (``--offset
+4``; one pair's drapes failed) siamese:0:1 and siamese:0:0.25 were both closer in 7 of 7 (mean
+4.67 and 4.93 against naive 5.64): over the 15 skirt pairs 12 and 11. The trust box at 0.25 wins
+no more pairs than the whole box (24 of 31 against 26 of 31), so the default is the Siamese network
+on the whole box (:data:`DEFAULT_TRUST_RADIUS`), 170-375 ms of CPU per body (17-47 L-BFGS-B
+iterations); ``trust_radius`` and the maps stay available.
+
+With sketches at body scale the body change is a large, systematic part of the naive design's
+HOG distance (4.9-6.0 on average against 6.9-7.6 between two typical training sketches), and the
+network's correction survives simulation on most pairs; the losses are designs on bodies close to their own (naive
+distance 3.5-4.1, where any change of G re-arranges folds by as much as it corrects) and one
+skirt (#72) on which every metric made it worse. The closed-form maps are smoother but see
+less (a linear HOG predictor explains less of a body change) and move less. On these models
+the Siamese distance was not driven to zero (it fell 0.44 -> 0.31 on skirts, 0.60 -> 0.51 on
+shirts), unlike what issue 21 saw with the earlier fit-framed models (1e-6 to 1e-8).
 
 Each G' is then checked with the pattern module (``make_sample`` on B': the pattern must be
 buildable and sewable); if it is not, the result falls back along the segment naive G -> G'
@@ -39,7 +63,6 @@ Pure numpy + torch + scipy: nothing here imports Ray or MLflow.
 
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
@@ -50,6 +73,7 @@ from garment_ops.errors import GarmentError, ParameterError
 from garment_ops.limits import clip, echo_names
 
 from .model import GarmentModel
+from .style_paths import _Both, _NumpyPath, _TorchPath
 
 MAX_TARGETS = 1024
 """Most target bodies one call retargets to."""
@@ -63,6 +87,13 @@ GTOL = 1e-8
 """... or when the largest projected gradient component is below this."""
 DEFAULT_PROXIMITY = 0.0
 """Weight of the proximal term (see :func:`retarget`)."""
+DEFAULT_METRIC = "siamese"
+"""What "auto" minimises (chosen by the simulated check, see the module docstring; a closed-form
+map falls back to "siamese" on a model that does not have it)."""
+DEFAULT_TRUST_RADIUS = 1.0
+"""Half-width of the trust box round the naive G, per garment parameter, in unit space (1: the whole
+box). Measured in simulation (module docstring): 0.25 won no more pairs than the whole box (24 of 31
+against 26 of 31 closer than naive), so the default leaves the box to the parameter ranges."""
 BISECT_STEPS = 10
 """Bisection steps on naive -> G' when G' is not sewable (the stop is within 2^-10 of the segment)."""
 
@@ -100,6 +131,8 @@ class RetargetResult:
     result is naive + t (optimum - naive) in unit space (0: the naive G itself)."""
     note: str = ""
     """Why a fallback happened (the pattern module's message), empty otherwise."""
+    metric: str = "siamese"
+    """The style metric minimised and reported: "params", "mesh" (the closed-form maps), "siamese" or "both"."""
 
     def to_dict(self) -> dict:
         """JSON-ready figures (no meshes)."""
@@ -107,7 +140,7 @@ class RetargetResult:
             "params": dict(self.params), "material": dict(self.material), "betas": [float(b) for b in self.betas],
             "style_distance": float(self.style_distance), "naive_style_distance": float(self.naive_style_distance),
             "iterations": int(self.iterations), "evaluations": int(self.evaluations), "converged": bool(self.converged),
-            "sewable": self.sewable, "fallback": self.fallback, "note": self.note,
+            "sewable": self.sewable, "fallback": self.fallback, "note": self.note, "metric": self.metric,
         }
 
 
@@ -181,165 +214,59 @@ def _max_iter(value: Any) -> int:
 # ---------------------------------------------------------------- the objective
 
 
-class _TorchPath:
-    """u (n, p) in [0, 1] -> 𝒢(f_L2M(f_P2L(u))) (n, style_dim) on float64 eval-mode copies of
-    the model's networks whose weights carry no gradient; the gradient is taken w.r.t. the
-    garment part of u only (torch autograd). The reference path, for any block structure."""
-
-    def __init__(self, model: GarmentModel):
-        import torch
-
-        self.torch = torch
-        parts = [copy.deepcopy(m).double().eval() for m in (model.net.p2l, model.net.l2m, model.net.style)]
-        for m in parts:
-            for w in m.parameters():
-                w.requires_grad_(False)
-        self.parts = parts
-
-    def _forward(self, u):
-        for m in self.parts:
-            u = m(u)
-        return u
-
-    def embed(self, u: np.ndarray) -> np.ndarray:
-        torch = self.torch
-        with torch.no_grad():
-            return self._forward(torch.as_tensor(np.atleast_2d(u), dtype=torch.float64)).numpy()
-
-    def loss_grad(self, u: np.ndarray, gs: slice, s0: np.ndarray) -> tuple[float, np.ndarray]:
-        """Squared style distance of u (p,) to s0 (style_dim,) and its gradient w.r.t. u[gs]."""
-        torch = self.torch
-        base = torch.as_tensor(u[None], dtype=torch.float64)
-        with torch.enable_grad():
-            xg = base[:, gs].clone().requires_grad_(True)
-            full = torch.cat([base[:, :gs.start], xg, base[:, gs.stop:]], 1)
-            loss = ((self._forward(full) - torch.as_tensor(s0[None], dtype=torch.float64)) ** 2).sum()
-            (grad,) = torch.autograd.grad(loss, xg)
-        return float(loss.detach()), grad.numpy()[0].copy()
+METRICS = ("auto", "params", "mesh", "siamese", "both")
+"""Style metrics retargeting can minimise: a closed-form map of the model (:mod:`.stylemap`) of P
+("params") or of the predicted mesh ("mesh"), the Siamese network ("siamese"), the two embeddings
+"siamese" and "params" side by side ("both": squared distances add), or "auto"."""
 
 
-class _NumpyPath:
-    """The same function and gradient with numpy float64 and a hand-written backward pass,
-    for the blocks :func:`~garment_ops.learn.model.mlp` builds without LayerNorm (Linear,
-    ReLU, eval-mode BatchNorm as an affine map, Dropout as identity, skip connections, and
-    ``linear_path``'s plain Linear beside the blocks).
-    At one body per call torch's per-layer overhead dominates: this is ~10x faster.
-    :meth:`compile` returns None for any other structure (the torch path is used then)."""
-
-    def __init__(self, stages: list):
-        self.stages = stages
-        """Per mapping (p2l, l2m, style): (blocks, linear) where blocks is, per block, (W (out, in),
-        b (out,), relu, scale (out,) or None, shift (out,) or None, skip), and linear the
-        (W, b) of ``linear_path``'s Linear added to the blocks' output, or None."""
-
-    @staticmethod
-    def _linear(lin) -> tuple[np.ndarray, np.ndarray]:
-        return lin.weight.detach().double().numpy().copy(), lin.bias.detach().double().numpy().copy()
-
-    @classmethod
-    def _blocks(cls, seq) -> list | None:
-        import torch.nn as nn
-
-        if not isinstance(seq, nn.Sequential):
-            return None
-        layers = []
-        for block in seq:
-            lin, post = getattr(block, "linear", None), getattr(block, "post", None)
-            if not isinstance(lin, nn.Linear) or not isinstance(post, nn.Sequential):
-                return None
-            W, bias = cls._linear(lin)
-            relu, scale, shift = False, None, None
-            for i, mod in enumerate(post):
-                if isinstance(mod, nn.ReLU) and i == 0:
-                    relu = True
-                elif isinstance(mod, nn.BatchNorm1d) and relu and scale is None and mod.track_running_stats:
-                    var = mod.running_var.detach().double().numpy()
-                    mean = mod.running_mean.detach().double().numpy()
-                    g = mod.weight.detach().double().numpy() if mod.affine else np.ones_like(var)
-                    beta = mod.bias.detach().double().numpy() if mod.affine else np.zeros_like(var)
-                    scale = g / np.sqrt(var + mod.eps)
-                    shift = beta - mean * scale
-                elif isinstance(mod, nn.Dropout):
-                    continue
-                else:
-                    return None
-            layers.append((W, bias, relu, scale, shift, bool(block.skip)))
-        return layers
-
-    @classmethod
-    def compile(cls, model: GarmentModel) -> "_NumpyPath | None":
-        import torch.nn as nn
-
-        stages = []
-        for seq in (model.net.p2l, model.net.l2m, model.net.style):
-            side = getattr(seq, "linear", None)
-            if isinstance(side, nn.Linear) and hasattr(seq, "blocks"):  # linear_path: blocks(x) + linear(x)
-                blocks, lin = cls._blocks(seq.blocks), cls._linear(side)
-            else:
-                blocks, lin = cls._blocks(seq), None
-            if blocks is None:
-                return None
-            stages.append((blocks, lin))
-        return cls(stages)
-
-    def _forward(self, x: np.ndarray, keep: bool):
-        tape = []
-        for layers, lin in self.stages:
-            x_in = x
-            for W, b, relu, scale, shift, skip in layers:
-                z = x @ W.T + b
-                mask = z > 0 if relu else None
-                y = z * mask if relu else z
-                if scale is not None:
-                    y = y * scale + shift
-                tape.append(mask)
-                x = x + y if skip else y
-            if lin is not None:
-                x = x + x_in @ lin[0].T + lin[1]
-        return x, (tape if keep else None)
-
-    def embed(self, u: np.ndarray) -> np.ndarray:
-        return self._forward(np.atleast_2d(np.asarray(u, np.float64)), False)[0]
-
-    def loss_grad(self, u: np.ndarray, gs: slice, s0: np.ndarray) -> tuple[float, np.ndarray]:
-        out, tape = self._forward(np.asarray(u, np.float64)[None], True)
-        r = out - s0[None]
-        g = 2.0 * r
-        masks = iter(reversed(tape))
-        for layers, lin in reversed(self.stages):
-            g_out = g
-            for (W, _, relu, scale, _, skip), mask in zip(reversed(layers), masks):
-                gy = g * scale if scale is not None else g
-                if relu:
-                    gy = gy * mask
-                gx = gy @ W
-                g = g + gx if skip else gx
-            if lin is not None:
-                g = g + g_out @ lin[0]
-        return float((r * r).sum()), g[0, gs].copy()
+def _metric(model: GarmentModel, metric: str) -> str:
+    """The metric a call uses: "auto" is DEFAULT_METRIC (a map only when the model has it, else
+    "siamese": models trained before the maps existed)."""
+    if metric not in METRICS:
+        raise ParameterError(f"metric must be one of {', '.join(METRICS)}, got {clip(metric)}")
+    maps = getattr(model, "style_maps", {}) or {}
+    if metric == "auto":
+        return DEFAULT_METRIC if DEFAULT_METRIC == "siamese" or DEFAULT_METRIC in maps else "siamese"
+    if metric != "siamese" and (metric if metric != "both" else "params") not in maps:
+        raise ParameterError(f"this {model.garment_type} model has no {'params' if metric == 'both' else metric} style map "
+                             "(fit one with python -m workflows.style_map)")
+    return metric
 
 
-def _style_of_design(model: GarmentModel, backend: str = "auto"):
-    """The objective's function object: "numpy" (fast), "torch" (reference), or "auto" (numpy where it applies)."""
+def _style_of_design(model: GarmentModel, backend: str = "auto", metric: str = "siamese"):
+    """The objective's function object of ``metric`` (resolved: "siamese", "mesh", "params" or "both"):
+    backend "numpy" (fast), "torch" (reference), or "auto" (numpy where it applies)."""
     if backend not in ("auto", "numpy", "torch"):
         raise ParameterError(f"backend must be auto, numpy or torch, got {clip(backend)}")
+    metric = _metric(model, metric)
+    if metric == "both":
+        return _Both([_style_of_design(model, backend, "siamese"), _style_of_design(model, backend, "params")])
     model.net.eval()
     if backend != "torch":
-        fast = _NumpyPath.compile(model)
+        fast = _NumpyPath.compile(model, metric)
         if fast is not None:
             return fast
         if backend == "numpy":
             raise GarmentError(
                 "this model's blocks have no numpy path (LayerNorm or unknown layers): use backend torch")
-    return _TorchPath(model)
+    return _TorchPath(model, metric)
 
 
-def _optimise(f, u_fixed: np.ndarray, g_slice: slice, target_style: np.ndarray, max_iter: int, proximity: float = 0.0):
-    """L-BFGS-B on the garment part of one unit vector u_fixed (p,), inside [0, 1], from the
-    naive G: squared style distance + proximity * ||x - x_naive||^2. Returns (x (d_G,), scipy result)."""
+def _trust_box(x0: np.ndarray, radius: float) -> list[tuple[float, float]]:
+    """Per garment parameter, the unit-space interval [x0 - radius, x0 + radius] inside [0, 1]."""
+    return [(max(0.0, float(v) - radius), min(1.0, float(v) + radius)) for v in x0]
+
+
+def _optimise(f, u_fixed: np.ndarray, g_slice: slice, target_style: np.ndarray, max_iter: int, proximity: float = 0.0,
+              radius: float = 1.0):
+    """L-BFGS-B on the garment part of one unit vector u_fixed (p,), from the naive G, inside
+    the trust box :func:`_trust_box` (radius 1: all of [0, 1]): squared style distance +
+    proximity * ||x - x_naive||^2. Returns (x (d_G,), scipy result)."""
     from scipy.optimize import minimize
 
     x0 = np.clip(u_fixed[g_slice], 0.0, 1.0)
+    box = _trust_box(x0, radius)
 
     def fun(x: np.ndarray):
         u = u_fixed.copy()
@@ -350,10 +277,10 @@ def _optimise(f, u_fixed: np.ndarray, g_slice: slice, target_style: np.ndarray, 
             loss, grad = loss + proximity * float(dx @ dx), grad + 2.0 * proximity * dx
         return loss, grad
 
-    res = minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * len(x0),
+    res = minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=box,
                    options={"maxiter": max_iter, "ftol": FTOL, "gtol": GTOL, "maxcor": 10})
-    return np.clip(res.x, 0.0, 1.0), res
-
+    lo, hi = np.array([b[0] for b in box]), np.array([b[1] for b in box])
+    return np.clip(res.x, lo, hi), res
 
 # ---------------------------------------------------------------- sewability
 
@@ -403,7 +330,8 @@ def _checked_design(model: GarmentModel, params, material, betas):
 
 def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter: int = DEFAULT_MAX_ITER,
              proximity: float = DEFAULT_PROXIMITY, check_sewable: bool = True, resolution: str = "coarse",
-             backend: str = "auto") -> list[RetargetResult]:
+             backend: str = "auto", metric: str = "auto", trust_radius: float = DEFAULT_TRUST_RADIUS
+             ) -> list[RetargetResult]:
     """Retarget the design (G, material, B) to each target body, keeping its style.
 
     model: the garment type's :class:`GarmentModel`.
@@ -422,6 +350,10 @@ def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter:
     resolution: template resolution of that check ("coarse" or "default").
     backend: how the objective's gradient is computed: "auto" (numpy where the blocks allow,
         else torch), "numpy" or "torch" (autograd on float64 copies; the reference).
+    metric: the style metric (:data:`METRICS`): "auto" is :data:`DEFAULT_METRIC`; "params",
+        "mesh" and "both" need the model's closed-form maps (``model.style_maps``).
+    trust_radius: in (0, 1]: each garment parameter of G' stays within this much of the naive
+        G in unit space (its range is 1), inside the parameter box.
 
     Returns one :class:`RetargetResult` per target, in order. Raises :class:`ParameterError`
     (a :class:`GarmentError`) naming the problem for unknown names, non-numbers, NaN, values
@@ -432,12 +364,15 @@ def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter:
         raise ParameterError(f"proximity must be a number in [0, 1e6], got {clip(proximity)}")
     if resolution not in ("coarse", "default"):
         raise ParameterError(f"resolution must be coarse or default, got {clip(resolution)}")
+    if isinstance(trust_radius, bool) or not isinstance(trust_radius, (int, float)) or not 0.0 < float(trust_radius) <= 1.0:
+        raise ParameterError(f"trust_radius must be a number in (0, 1], got {clip(trust_radius)}")
+    metric = _metric(model, metric)
     g, mat, b = _checked_design(model, params, material, betas)
     tb = _target_betas(targets)
     sp = model.space
     gs = sp.slices()["garment"]
     mat_dict = {s["name"]: float(v) for s, v in zip(sp.material_specs, mat)}
-    f = _style_of_design(model, backend)
+    f = _style_of_design(model, backend, metric)
     s0 = f.embed(sp.normalise(g[None], mat[None], b[None]))[0]
     if check_sewable:
         from garment_ops.body import make_body, measure
@@ -446,7 +381,7 @@ def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter:
     for bt in tb:
         u = sp.normalise(g[None], mat[None], bt[None])[0]
         x0 = np.clip(u[gs], 0.0, 1.0)
-        x, res = _optimise(f, u, gs, s0, max_iter, float(proximity))
+        x, res = _optimise(f, u, gs, s0, max_iter, float(proximity), float(trust_radius))
 
         def dist(xg: np.ndarray) -> float:
             uu = u.copy()
@@ -488,5 +423,5 @@ def retarget(model: GarmentModel, params, material, betas, targets, *, max_iter:
         naive = model.from_params(g, mat, bt)
         out.append(RetargetResult(
             {s["name"]: float(v) for s, v in zip(sp.param_specs, gu)}, dict(mat_dict), bt.copy(), verts, naive,
-            d_opt, d_naive, int(res.nit), int(res.nfev), bool(res.success), sewable, fallback, note))
+            d_opt, d_naive, int(res.nit), int(res.nfev), bool(res.success), sewable, fallback, note, metric))
     return out
