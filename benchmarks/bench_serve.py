@@ -188,7 +188,13 @@ def main(argv=None) -> int:
     p.add_argument("--alias", default="production", help="registry alias of the models (with --mlflow-uri)")
     p.add_argument("--budget", action="store_true", help="the time budget of one sketch and one drape query, part by part")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--soak", action="store_true", help="the soak instead of the table: mixed traffic, a replica "
+                   "kill and a model swap (needs --mlflow-uri sqlite:////...: it serves a copy of that store)")
     a = p.parse_args(argv)
+    if a.soak:
+        from bench_soak import soak_from_args
+
+        return soak_from_args(a, start_service, sketches, multipart)
     proc = None
     if not a.url:
         if not a.mlflow_uri:
