@@ -70,7 +70,7 @@ class ContactReport:
 
     vertices: int
     moved: int
-    """Vertices displaced by more than 0.01 mm."""
+    """Vertices displaced by more than 0.1 mm."""
     inside_before: int
     """Vertices more than 2 mm inside, before."""
     inside_after: int
@@ -92,6 +92,9 @@ class CollisionSurface:
     def __init__(self, verts: np.ndarray, faces: np.ndarray):
         import warp as wp
 
+        from garment_ops.drape.settle import quiet_warp
+
+        quiet_warp()  # its banner and load messages would land in a --json answer's stdout
         self.verts = np.ascontiguousarray(verts, np.float32)
         self.faces = np.ascontiguousarray(faces, np.int32)
         self._centre_y = float(0.5 * (self.verts[:, 1].min() + self.verts[:, 1].max()))
@@ -219,9 +222,42 @@ def resolve_contact(verts, faces, surface: CollisionSurface,
             sd[idx] = surface.query(v[idx] + disp[idx], max_dist=reach + 0.01)[0]
     move = np.linalg.norm(disp, axis=1)
     rep = ContactReport(
-        vertices=len(v), moved=int(np.sum(move > 1e-5)),
+        vertices=len(v), moved=int(np.sum(move > 1e-4)),
         inside_before=int(np.sum(before > INSIDE_DEPTH_M)), inside_after=int(np.sum(-sd > INSIDE_DEPTH_M)),
         max_depth_before_mm=round(1000.0 * max(0.0, float(before.max())), 2),
         max_depth_after_mm=round(1000.0 * max(0.0, float(-sd.min())), 2),
         max_move_mm=round(1000.0 * float(move.max()), 2))
     return v + disp, rep
+
+
+def resolve_drapes(verts, faces, betas, settings: ContactSettings | None = None):
+    """:func:`resolve_contact` of one drape, verts (V, 3) on betas (10,), or of a batch,
+    verts (n, V, 3) on betas (n, 10) (each on its own body, :func:`body_surface`).
+    Returns (verts, ContactReport) or (verts (n, V, 3), [ContactReport] * n)."""
+    s = settings or ContactSettings()
+    v = np.asarray(verts)
+    b = np.asarray(betas, np.float64)
+    if v.ndim == 2:
+        return resolve_contact(v, faces, body_surface(b), s)
+    if v.ndim != 3 or b.ndim != 2 or len(b) != len(v):
+        raise MeshError(f"a batch of drapes (n, V, 3) needs betas (n, 10), got {v.shape} and {b.shape}")
+    out = [resolve_contact(v[i], faces, body_surface(b[i]), s) for i in range(len(v))]
+    return np.stack([o[0] for o in out]), [o[1] for o in out]
+
+
+def inside_shares(drapes: dict, betas, depth: float = INSIDE_DEPTH_M) -> dict:
+    """Share of each drape's vertices more than ``depth`` metres inside the full-resolution
+    body, the figure :func:`garment_ops.drape.quality.measure` scores (the same signed
+    distance: closest point, sign from the angle-weighted normal). ``drapes``: name ->
+    (n, V, 3) metres, all on the bodies ``betas`` (n, 10); each body is built once for all.
+    Returns name -> (n,) float64."""
+    from garment_ops.body import make_body
+
+    b = np.atleast_2d(np.asarray(betas, np.float64))
+    out = {k: np.zeros(len(b)) for k in drapes}
+    for i in range(len(b)):
+        body = make_body(b[i])
+        full = CollisionSurface(body.verts, body.faces)
+        for k, v in drapes.items():
+            out[k][i] = float(np.mean(full.query(np.asarray(v[i]), max_dist=1.0)[0] < -depth))
+    return out

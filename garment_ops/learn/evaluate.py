@@ -154,10 +154,30 @@ def predict_from_params(model: GarmentModel, s: Samples) -> tuple[np.ndarray, np
     return _net(model, lambda t: (lambda z: (model.net.l2p(z), model.net.l2m(z)))(model.net.p2l(t)), p)
 
 
-def evaluate(model: GarmentModel, s: Samples, baselines: Baselines | None = None) -> dict:
+def contact_row(model: GarmentModel, verts: np.ndarray, betas: np.ndarray) -> dict:
+    """Penetration of predicted drapes ``verts`` (n, V, 3) on bodies ``betas`` (n, 10),
+    before and after :meth:`GarmentModel.resolve_contact`: the mean and worst share of
+    vertices more than 2 mm inside the full-resolution body (in %, as the simulator's
+    quality check scores a drape), the share of vertices moved and the deepest
+    penetration before and after (mm, against the collision surface)."""
+    from .contact import inside_shares
+
+    after, reports = model.resolve_contact(verts, betas)
+    sh = inside_shares({"before": verts, "after": after}, betas)
+    return {"inside_before_pct": 100.0 * float(sh["before"].mean()), "inside_after_pct": 100.0 * float(sh["after"].mean()),
+            "worst_before_pct": 100.0 * float(sh["before"].max()), "worst_after_pct": 100.0 * float(sh["after"].max()),
+            "moved_pct": 100.0 * float(np.mean([r.moved / r.vertices for r in reports])),
+            "max_depth_before_mm": max(r.max_depth_before_mm for r in reports),
+            "max_depth_after_mm": max(r.max_depth_after_mm for r in reports)}
+
+
+def evaluate(model: GarmentModel, s: Samples, baselines: Baselines | None = None, contact: bool = True) -> dict:
     """Table 1 of ``model`` on samples ``s`` (with sketches): from the clean sketch, from
     the augmented sketches (every view after the first, averaged), from parameters, and
-    the baselines from the clean sketch. Keys as ``garment evaluate --json`` prints."""
+    the baselines from the clean sketch; with ``contact``, the penetration of the predicted
+    drapes before and after resolving them against their bodies (:func:`contact_row`;
+    from parameters on the true body, from the clean sketch on the predicted body, as the
+    service shows them). Keys as ``garment evaluate --json`` prints."""
     if len(s) == 0:
         raise GarmentError(f"no {model.garment_type} samples to evaluate")
     if s.sketches is None:
@@ -171,13 +191,18 @@ def evaluate(model: GarmentModel, s: Samples, baselines: Baselines | None = None
     clean = s.sketches[:, 0]
     x_clean = model.sketch_inputs(clean)
     out: dict = {"n": int(len(s))}
-    out["sketch"] = table_row(model, *predict_from_sketch_inputs(model, x_clean), s)
+    p_sketch, m_sketch = predict_from_sketch_inputs(model, x_clean)
+    out["sketch"] = table_row(model, p_sketch, m_sketch, s)
     if s.sketches.shape[1] > 1:
         rows = []
         for v in range(1, s.sketches.shape[1]):
             rows.append(table_row(model, *predict_from_sketch_inputs(model, model.sketch_inputs(s.sketches[:, v])), s))
         out["sketch_augmented"] = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
-    out["params"] = table_row(model, *predict_from_params(model, s), s)
+    p_params, m_params = predict_from_params(model, s)
+    out["params"] = table_row(model, p_params, m_params, s)
+    if contact:
+        out["contact"] = {"params": contact_row(model, model.m_to_verts(m_params), s.betas),
+                          "sketch": contact_row(model, model.m_to_verts(m_sketch), model.space.denormalise(p_sketch)[2])}
     out["pca_reconstruction_mm"] = MX.vert_mm(model.pca.decode(model.pca.encode(s.verts)), s.verts)
     if baselines is not None:
         hog = x_clean if model.config.feature == "hog" else hog_features(clean)
@@ -221,6 +246,11 @@ def format_table(results: dict, split: str = "test") -> str:
         for name, row in rows:
             if row:
                 lines.append(f"  {name:26}" + "".join(f"{row[c]:>12.2f}" if c in row else f"{'-':>12}" for c in cols))
+        for src, c in r.get("contact", {}).items():
+            lines.append(f"  penetration from {'sketch' if src == 'sketch' else 'parameters'}: {c['inside_before_pct']:.2f} % "
+                         f"of vertices > 2 mm inside the body (worst {c['worst_before_pct']:.1f} %) -> "
+                         f"{c['inside_after_pct']:.2f} % (worst {c['worst_after_pct']:.1f} %) resolved, "
+                         f"{c['moved_pct']:.1f} % of vertices moved")
     return "\n".join(lines)
 
 

@@ -364,6 +364,15 @@ class GarmentModel:
         v = self.m_to_verts(m)
         return v[0] if single else v
 
+    def resolve_contact(self, verts, betas, settings=None):
+        """Predicted drape(s) moved out of their bodies: no vertex left inside (or closer
+        than a 4 mm clearance to) the collision surface the simulator uses, the shape kept
+        elsewhere (:mod:`garment_ops.learn.contact`). ``verts`` (V, 3) metres on ``betas``
+        (10,), or (n, V, 3) on (n, 10). Returns (verts, ContactReport) or (verts, [reports])."""
+        from .contact import resolve_drapes
+
+        return resolve_drapes(verts, self.template.faces, betas, settings)
+
     def _coerce(self, params, material, betas):
         def vec(x, specs, what):
             if isinstance(x, dict):

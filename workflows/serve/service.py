@@ -74,8 +74,9 @@ class DesignService:
         from garment_ops.learn.design import mesh_payload
 
         m, d = self._design(t, params, material, betas)
-        verts = m.model.from_params(d.params, d.material, d.betas)
-        return {**d.to_dict(), "model_version": m.version, "mesh": mesh_payload(verts, m.faces, m.uv)}, m
+        verts, contact = _on_body(m, m.model.from_params(d.params, d.material, d.betas), d.betas)
+        return {**d.to_dict(), "model_version": m.version, "contact": contact,
+                "mesh": mesh_payload(verts, m.faces, m.uv)}, m
 
     def sketch(self, t: str | None, image, fit: bool = False) -> tuple[dict, Loaded]:
         """``image``: a PIL image (already size-checked), read at the canvas's scale (the
@@ -112,7 +113,8 @@ class DesignService:
         params, material, betas, verts = m.model.from_sketch(sk)
         d = check_design(t, _clip_to_ranges(t, params), _clip_to_ranges("material", material),
                          np.clip(betas, -_beta_bound(), _beta_bound()))
-        return {**d.to_dict(), "model_version": m.version, "units": _units(t), "framing": framing,
+        verts, contact = _on_body(m, verts, d.betas)
+        return {**d.to_dict(), "model_version": m.version, "units": _units(t), "framing": framing, "contact": contact,
                 "not_read_from_sketch": NOT_READ_FROM_SKETCH, **(inferred or {"type_inferred": False}),
                 "sketch_png_base64": _png_base64(to_uint8(sk)), "mesh": mesh_payload(verts, m.faces, m.uv)}, m
 
@@ -130,8 +132,9 @@ class DesignService:
         for tt, p in zip(ts, preds):
             dd = check_design(t, _clip_to_ranges(t, p.params), _clip_to_ranges("material", p.material),
                               np.clip(p.betas, -_beta_bound(), _beta_bound()))
+            verts, contact = _on_body(m, p.verts, dd.betas)
             out.append({"t": float(tt), **{k: v for k, v in dd.to_dict().items() if k != "type"},
-                        "mesh": mesh_payload(p.verts, m.faces, m.uv)})
+                        "contact": contact, "mesh": mesh_payload(verts, m.faces, m.uv)})
         return {"type": t, "model_version": m.version, "steps": out}
 
     def retarget(self, t: str, params, material, betas, targets) -> dict:
@@ -140,12 +143,17 @@ class DesignService:
 
         m, d = self._design(t, params, material, betas)
         res = retarget(m.model, d.params, d.material, d.betas, np.asarray(targets, np.float64), resolution=m.resolution)
-        return {"type": t, "model_version": m.version, "source": d.to_dict(), "results": [
-            {"betas": [float(x) for x in r.betas], "params": r.params, "material": r.material,
-             "style_distance": float(r.style_distance), "naive_style_distance": float(r.naive_style_distance),
-             "sewable": r.sewable, "iterations": int(r.iterations), "note": r.note,
-             "mesh": mesh_payload(r.verts, m.faces, m.uv), "naive_mesh": mesh_payload(r.naive_verts, m.faces, m.uv)}
-            for r in res]}
+        results = []
+        for r in res:
+            verts, contact = _on_body(m, r.verts, r.betas)
+            naive, naive_contact = _on_body(m, r.naive_verts, r.betas)
+            results.append(
+                {"betas": [float(x) for x in r.betas], "params": r.params, "material": r.material,
+                 "style_distance": float(r.style_distance), "naive_style_distance": float(r.naive_style_distance),
+                 "sewable": r.sewable, "iterations": int(r.iterations), "note": r.note,
+                 "contact": contact, "naive_contact": naive_contact,
+                 "mesh": mesh_payload(verts, m.faces, m.uv), "naive_mesh": mesh_payload(naive, m.faces, m.uv)})
+        return {"type": t, "model_version": m.version, "source": d.to_dict(), "results": results}
 
     def pattern(self, t: str, params=None, material=None, betas=None) -> dict:
         import tempfile
@@ -231,6 +239,14 @@ class DesignService:
         if st["status"] == "done":
             st["mesh"] = mesh_payload(st.pop("verts"), st.pop("faces"), st.pop("uv"))
         return st
+
+
+def _on_body(m: Loaded, verts: np.ndarray, betas) -> tuple[np.ndarray, dict]:
+    """A predicted drape moved out of its body (:meth:`GarmentModel.resolve_contact`: no
+    vertex left inside the simulator's collision surface) and what that did, as the
+    response's ``contact`` field (vertices moved, deepest penetration before and after, mm)."""
+    out, rep = m.model.resolve_contact(verts, betas)
+    return out, rep.to_dict()
 
 
 def _png_base64(img: np.ndarray) -> str:
