@@ -302,7 +302,7 @@ def service(serve_registry):
 
 # ---------------------------------------------------------------- parallel workers
 
-SHARED_GROUPS = {"test_serve": "service", "test_ui": "service", "test_fuzz_api": "service"}
+SHARED_GROUPS = {"test_serve": "service", "test_ui": "service", "test_fuzz_api": "service", "test_contact": "service"}
 """Modules that share a session fixture run on one worker (pyproject's ``-n 2 --dist
 loadgroup``): the service is started once, not once per module or per worker."""
 

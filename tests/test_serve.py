@@ -138,7 +138,8 @@ def test_drape_is_the_models_prediction_and_follows_the_parameters(service):
     # the full design comes back, defaults filled in
     assert a["params"]["length"] == 0.45 and len(a["params"]) == model.space.d_garment
     assert a["material"]["bend"] == 3e-6 and a["model_version"] == service["versions"]["skirt"]
-    ref = model.from_params(a["params"], a["material"], np.array(design["betas"]))
+    ref, _ = model.resolve_contact(model.from_params(a["params"], a["material"], np.array(design["betas"])),
+                                   np.array(design["betas"]))  # moved out of the body, as served
     np.testing.assert_allclose(v, ref, atol=2e-5)  # the registry's model, rounded to 10 µm
     assert call(url, "v1/drape", design)[1]["mesh"] == a["mesh"]  # same design, same mesh
     st, b, _ = call(url, "v1/drape", {**design, "params": {"length": 0.25, "flare": 1.9}})
@@ -365,7 +366,8 @@ def test_interpolation_runs_between_the_two_designs(service):
     g, mat, bb, _ = model._coerce(a["params"], None, np.array(a["betas"]))
     za = model.encode_params(g, mat, bb)
     first = np.asarray(steps[0]["mesh"]["vertices"])
-    np.testing.assert_allclose(first, model.decode(za)[0].verts, atol=2e-5)  # t = 0 is design a's code
+    p0 = model.decode(za)[0]
+    np.testing.assert_allclose(first, model.resolve_contact(p0.verts, np.clip(p0.betas, -1, 1))[0], atol=2e-5)  # t = 0: a's code
     lows = [np.asarray(s["mesh"]["vertices"])[:, 2].min() for s in steps]
     assert lows[0] < lows[-1] - 0.02 or lows[0] > lows[-1] + 0.02  # the hem moves between the two
     d = [np.abs(np.asarray(steps[i + 1]["mesh"]["vertices"]) - np.asarray(steps[i]["mesh"]["vertices"])).mean()

@@ -152,18 +152,20 @@ def run_retarget(model, params: dict, material: dict, betas, targets, out_dir: s
     t0 = time.perf_counter()
     results = retarget(model, params, material, betas, targets, max_iter=max_iter, proximity=proximity)
     seconds = time.perf_counter() - t0
-    src = source_drape(model, params, material, betas)
+    src, _ = model.resolve_contact(source_drape(model, params, material, betas), [float(b) for b in betas])
     out = Path(out_dir)
     rows = []
     try:
         out.mkdir(parents=True, exist_ok=True)
         write_obj_uv(out / "source.obj", src, model.template.faces, model.template.uv)
         for i, r in enumerate(results):
+            verts, contact = model.resolve_contact(r.verts, r.betas)  # the drapes as the service shows them
+            naive, _ = model.resolve_contact(r.naive_verts, r.betas)
             d = {"index": i, **r.to_dict(), "largest_change": _largest_change(model, params, r.params),
-                 "drape": f"drape_{i}.obj", "naive": f"naive_{i}.obj"}
+                 "contact": contact.to_dict(), "drape": f"drape_{i}.obj", "naive": f"naive_{i}.obj"}
             (out / f"retarget_{i}.json").write_text(json.dumps(d, indent=1))
-            write_obj_uv(out / f"drape_{i}.obj", r.verts, model.template.faces, model.template.uv)
-            write_obj_uv(out / f"naive_{i}.obj", r.naive_verts, model.template.faces, model.template.uv)
+            write_obj_uv(out / f"drape_{i}.obj", verts, model.template.faces, model.template.uv)
+            write_obj_uv(out / f"naive_{i}.obj", naive, model.template.faces, model.template.uv)
             rows.append(d)
         summary = {
             "garment_type": model.garment_type, "model": source, "out": str(out),

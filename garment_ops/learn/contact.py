@@ -92,9 +92,7 @@ class CollisionSurface:
     def __init__(self, verts: np.ndarray, faces: np.ndarray):
         import warp as wp
 
-        from garment_ops.drape.settle import quiet_warp
-
-        quiet_warp()  # its banner and load messages would land in a --json answer's stdout
+        _quiet_warp()  # its banner and load messages would land in a --json answer's stdout
         self.verts = np.ascontiguousarray(verts, np.float32)
         self.faces = np.ascontiguousarray(faces, np.int32)
         self._centre_y = float(0.5 * (self.verts[:, 1].min() + self.verts[:, 1].max()))
@@ -121,19 +119,23 @@ class CollisionSurface:
                 offset.numpy().astype(np.float64))
 
 
-def collision_surface(body) -> CollisionSurface:
-    """The collision surface the simulator uses for ``body``: a shape-space
-    :class:`~garment_ops.body.Body`'s collision proxy (what
-    :func:`garment_ops.drape.collision._collision_mesh` returns for one, without checking
-    again the 13k-vertex body that ``make_body`` built: 11 ms), any other body's
-    ``_collision_mesh``."""
-    from garment_ops.body import Body, collision_proxy
-    from garment_ops.drape.collision import _body_arrays, _collision_mesh
+def _quiet_warp() -> None:
+    import warp as wp
 
-    if isinstance(body, Body):
-        return CollisionSurface(*collision_proxy(body))
-    verts, faces = _body_arrays(body)
-    return CollisionSurface(*_collision_mesh(body, verts, faces))
+    wp.config.quiet = True
+    if hasattr(wp, "LOG_WARNING"):  # Warp 1.19 logs through log_level
+        wp.config.log_level = wp.LOG_WARNING
+    wp.init()
+
+
+def collision_surface(body) -> CollisionSurface:
+    """The collision surface the simulator uses for ``body``, a shape-space
+    :class:`~garment_ops.body.Body`: its collision proxy (what
+    :func:`garment_ops.drape.collision._collision_mesh` returns for one; another body is a
+    MeshError)."""
+    from garment_ops.body import collision_proxy
+
+    return CollisionSurface(*collision_proxy(body))
 
 
 @functools.lru_cache(maxsize=32)
@@ -237,9 +239,9 @@ def resolve_drapes(verts, faces, betas, settings: ContactSettings | None = None)
     s = settings or ContactSettings()
     v = np.asarray(verts)
     b = np.asarray(betas, np.float64)
-    if v.ndim == 2:
+    if v.ndim != 3:  # one drape (resolve_contact says what is wrong with a bad one)
         return resolve_contact(v, faces, body_surface(b), s)
-    if v.ndim != 3 or b.ndim != 2 or len(b) != len(v):
+    if b.ndim != 2 or len(b) != len(v):
         raise MeshError(f"a batch of drapes (n, V, 3) needs betas (n, 10), got {v.shape} and {b.shape}")
     out = [resolve_contact(v[i], faces, body_surface(b[i]), s) for i in range(len(v))]
     return np.stack([o[0] for o in out]), [o[1] for o in out]
@@ -261,3 +263,9 @@ def inside_shares(drapes: dict, betas, depth: float = INSIDE_DEPTH_M) -> dict:
         for k, v in drapes.items():
             out[k][i] = float(np.mean(full.query(np.asarray(v[i]), max_dist=1.0)[0] < -depth))
     return out
+
+
+def warm_up() -> None:
+    """Start warp and load (or, on a fresh machine, compile: seconds) the query kernel, and
+    build the mean body's surface, so that the first request does not pay for them."""
+    body_surface(np.zeros(10)).query(np.zeros((1, 3)))

@@ -39,6 +39,9 @@ class DesignService:
         self.models = ModelSet(cfg)
         self._jobs = None
         self._body_cache: dict[tuple, dict] = {}
+        from garment_ops.learn.contact import warm_up
+
+        warm_up()  # warp and the contact kernel load now, not in the first drape request
         self.models.watch()
 
     def close(self) -> None:
