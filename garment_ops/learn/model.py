@@ -381,6 +381,15 @@ class GarmentModel:
         """(n, p) unit P -> (n, k) float64: the M (scaled PCA coefficients) f_L2M(f_P2L(P)) predicts."""
         return self._run(lambda x: self.net.l2m(self.net.p2l(x)), np.atleast_2d(p_unit)).astype(np.float64)
 
+    def resolve_contact(self, verts, betas, settings=None):
+        """Predicted drape(s) moved out of their bodies: no vertex left inside (or closer
+        than a 4 mm clearance to) the collision surface the simulator uses, the shape kept
+        elsewhere (:mod:`garment_ops.learn.contact`). ``verts`` (V, 3) metres on ``betas``
+        (10,), or (n, V, 3) on (n, 10). Returns (verts, ContactReport) or (verts, [reports])."""
+        from .contact import resolve_drapes
+
+        return resolve_drapes(verts, self.template.faces, betas, settings)
+
     def _coerce(self, params, material, betas):
         def vec(x, specs, what):
             if isinstance(x, dict):
