@@ -232,9 +232,12 @@ class DesignService:
         ts = np.linspace(0.0, 1.0, int(steps))
         preds = m.model.decode((1 - ts[:, None]) * za + ts[:, None] * zb)
         out = []
-        for tt, p in zip(ts, preds):
-            dd = check_design(t, _clip_to_ranges(t, p.params), _clip_to_ranges("material", p.material),
-                              np.clip(p.betas, -_beta_bound(), _beta_bound()))
+        ends = {0: da.betas, len(ts) - 1: db.betas}
+        for i, (tt, p) in enumerate(zip(ts, preds)):
+            # the ends stand on A's and B's own bodies (what the designer gave, and what the
+            # drape of A or B is resolved against); in between, on the body decoded there
+            betas = ends.get(i, np.clip(p.betas, -_beta_bound(), _beta_bound()))
+            dd = check_design(t, _clip_to_ranges(t, p.params), _clip_to_ranges("material", p.material), betas)
             verts, contact = _on_body(m, p.verts, dd.betas)
             out.append({"t": float(tt), **{k: v for k, v in dd.to_dict().items() if k != "type"},
                         "contact": contact, "mesh": mesh_payload(verts, m.faces, m.uv)})
