@@ -163,7 +163,8 @@ def sketch_parts(service, garment_type: str, uploads: list[tuple[bytes, str]], r
             d = parts.run("check_design (+ clip to ranges)", lambda: check_design(
                 garment_type, S._clip_to_ranges(garment_type, pred.params), S._clip_to_ranges("material", pred.material),
                 np.clip(pred.betas, -S._beta_bound(), S._beta_bound())))
-            mesh = parts.run("mesh_payload", mesh_payload, pred.verts, m.faces, m.uv)
+            verts, _ = parts.run("contact (resolved on the body)", model.resolve_contact, pred.verts, d.betas)
+            mesh = parts.run("mesh_payload", mesh_payload, verts, m.faces, m.uv)
             png = parts.run("sketch PNG base64", lambda: S._png_base64(to_uint8(sk)))
             out = {**d.to_dict(), "sketch_png_base64": png, "mesh": mesh}
             parts.run("JSON serialisation (orjson)", dumps, out)
@@ -184,6 +185,7 @@ def drape_parts(service, bodies: list[bytes], repeats: int = 2) -> list[dict]:
             m = service.models.get(req["type"])
             d = parts.run("check_design", check_design, req["type"], req["params"], req.get("material"), req.get("betas"))
             verts = parts.run("network (from_params)", m.model.from_params, d.params, d.material, d.betas)
+            verts, _ = parts.run("contact (resolved on the body)", m.model.resolve_contact, verts, d.betas)
             mesh = parts.run("mesh_payload", mesh_payload, verts, m.faces, m.uv)
             parts.run("JSON serialisation (orjson)", dumps, {**d.to_dict(), "model_version": m.version, "mesh": mesh})
     return parts.rows()
