@@ -116,3 +116,12 @@ def test_the_served_drape_does_not_pass_through_the_body(service, predictions):
     assert share[k] > 0.01 and inside_share(v, s.betas[k]) < 0.005, share[k]
     c = out["contact"]
     assert c["inside_before"] > 0 and c["inside_after"] == 0 and c["moved"] > 0 and c["max_depth_before_mm"] > 2.0
+
+
+def test_the_penetration_depth_is_the_simulators():
+    """learn may not import drape (tests/test_layout.py), so contact.py restates the depth at
+    which a vertex penetrates: it must stay the simulator's quality threshold."""
+    from garment_ops.drape.result import Tolerances
+    from garment_ops.learn.contact import INSIDE_DEPTH_M
+
+    assert INSIDE_DEPTH_M == Tolerances().inside_depth_m
