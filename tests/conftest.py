@@ -270,9 +270,12 @@ def start_service(uri: str, *, extra: tuple = (), timeout: float = 240.0):
     url = f"http://127.0.0.1:{port}/"
     t0 = time.monotonic()
     while True:
+        # up = /readyz answers 200 *and* the command has printed its start-up line: /readyz can
+        # answer while the command is still asking the models' summary for that line, and a
+        # signal sent in between would find a command that never said it was up (CI, stop 23)
         try:
             with urllib.request.urlopen(url + "readyz", timeout=5) as r:
-                if r.status == 200:
+                if r.status == 200 and "is up at" in (Path(tmp) / "serve.log").read_text():
                     break
         except OSError:
             pass
