@@ -303,10 +303,15 @@ def test_cli_writes_the_files(model, design, tmp_path, capsys):
     out = tmp_path / "out"
     b = ",".join(f"{x:.6f}" for x in betas)
     rc = main(["retarget", "--type", "skirt", "--params", str(f), f"--betas={b}", "--to-body-seeds", "3,4",
-               "--model", str(tmp_path / "models"), "--out", str(out), "--json"])
+               "--model", str(tmp_path / "models"), "--out", str(out), "--trust-radius", "0.1", "--json"])
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)
     assert len(summary["targets"]) == 2 and summary["garment_type"] == "skirt"
+    assert summary["trust_radius"] == 0.1 and summary["metric"] == "auto"
+    for r in summary["targets"]:  # --trust-radius holds each parameter within 10 % of its range
+        for spec in model.space.param_specs:
+            span = float(spec["high"]) - float(spec["low"])
+            assert abs(r["params"][spec["name"]] - params[spec["name"]]) <= 0.1 * span + 1e-6, spec["name"]
     for i in range(2):
         r = json.loads((out / f"retarget_{i}.json").read_text())
         assert set(r["params"]) == set(params) and len(r["betas"]) == 10
@@ -341,6 +346,8 @@ def test_cli_writes_the_files(model, design, tmp_path, capsys):
     (["--to-betas", "0,0,0,0,0,0,0,0,0,2"], r"--to-betas body 0: body betas\[9\] = 2 is out of range"),
     (["--to-body-seeds", "x"], "seed"),
     (["--to-body-seeds", "1", "--model", "MISSING"], "no skirt model in"),
+    (["--to-body-seeds", "1", "--metric", "cosine"], "metric must be one of auto, params, mesh, siamese, both"),
+    (["--to-body-seeds", "1", "--trust-radius", "0"], r"trust_radius must be a number in \(0, 1\]"),
 ])
 def test_cli_bad_flags_exit_2_with_one_line(model, design, tmp_path, capsys, argv, match):
     from garment_ops.cli import main

@@ -142,15 +142,19 @@ def source_betas(arg: list[str] | None, from_file):
 
 
 def run_retarget(model, params: dict, material: dict, betas, targets, out_dir: str | Path, *, source: str = "",
-                 max_iter: int | None = None, proximity: float | None = None) -> dict:
+                 max_iter: int | None = None, proximity: float | None = None, metric: str = "auto",
+                 trust_radius: float | None = None) -> dict:
     """Retarget, write the files into ``out_dir`` and return the summary dict."""
     from garment_ops.drape.export import write_obj_uv
-    from garment_ops.learn.retarget import DEFAULT_MAX_ITER, DEFAULT_PROXIMITY, retarget, source_drape
+    from garment_ops.learn.retarget import (DEFAULT_MAX_ITER, DEFAULT_PROXIMITY, DEFAULT_TRUST_RADIUS, retarget,
+                                            source_drape)
 
     max_iter = max_iter or DEFAULT_MAX_ITER
     proximity = DEFAULT_PROXIMITY if proximity is None else proximity
+    trust_radius = DEFAULT_TRUST_RADIUS if trust_radius is None else trust_radius
     t0 = time.perf_counter()
-    results = retarget(model, params, material, betas, targets, max_iter=max_iter, proximity=proximity)
+    results = retarget(model, params, material, betas, targets, max_iter=max_iter, proximity=proximity,
+                       metric=metric, trust_radius=trust_radius)
     seconds = time.perf_counter() - t0
     src, _ = model.resolve_contact(source_drape(model, params, material, betas), [float(b) for b in betas])
     out = Path(out_dir)
@@ -171,7 +175,8 @@ def run_retarget(model, params: dict, material: dict, betas, targets, out_dir: s
             "garment_type": model.garment_type, "model": source, "out": str(out),
             "source": {"params": {s["name"]: float(params.get(s["name"], s["default"])) for s in model.space.param_specs},
                        "material": results[0].material, "betas": [float(b) for b in betas], "drape": "source.obj"},
-            "max_iter": max_iter, "proximity": proximity, "targets": rows, "seconds": seconds,
+            "max_iter": max_iter, "proximity": proximity, "metric": metric, "trust_radius": trust_radius,
+            "targets": rows, "seconds": seconds,
             "ms_per_target": 1000.0 * seconds / len(results),
         }
         (out / "summary.json").write_text(json.dumps(summary, indent=1))
@@ -226,6 +231,13 @@ def add_retarget_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-iter", type=int, metavar="N", help="L-BFGS-B iterations per body (default 50)")
     p.add_argument("--proximity", type=float, metavar="W",
                    help="weight of the pull towards the original parameters (default: the library's; 0: style alone)")
+    p.add_argument("--metric", default="auto", metavar="NAME",
+                   help="the style metric kept across bodies: auto or siamese (the model's Siamese embedding), or params, "
+                   "mesh or both (closed-form maps of the parameters, of the mesh, or parameters beside siamese; need "
+                   "the model's style maps, python -m workflows.style_map)")
+    p.add_argument("--trust-radius", type=float, metavar="R",
+                   help="each parameter stays within R of the original (as a share of its range, 0 < R <= 1; "
+                   "default 1: the whole box)")
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -237,7 +249,7 @@ def retarget_from_args(args: argparse.Namespace) -> int:
         raise ParameterError("--max-iter must be >= 1")
     model, source = load_model(args.type, mlflow_uri=args.mlflow_uri, alias=args.alias, model_dir=args.model)
     summary = run_retarget(model, params, material, betas, targets, args.out, source=source, max_iter=args.max_iter,
-                           proximity=args.proximity)
+                           proximity=args.proximity, metric=args.metric, trust_radius=args.trust_radius)
     if args.json:
         print(json.dumps(summary, indent=1))
     else:
