@@ -204,6 +204,9 @@ def d(tmp_path_factory):
     cfg("drape_unknown.json", drape={"substepz": 4})
     cfg("min_gt_max.json", drape={"min_frames": 500, "max_frames": 20})
     cfg("drape_list.json", drape=[1, 2])
+    cfg("device_gpu.json", device="gpu")
+    cfg("drape_device.json", drape={"device": "cuda"})
+    cfg("gpus_zero.json", device="auto", gpus_per_task=0)
     cfg("tf_str.json", test_fraction="abc")
     cfg("types_int.json", garment_types=5)
     cfg("types_dress.json", garment_types=["dress"])
@@ -334,6 +337,9 @@ CASES = [
     ("config drape typo", ["dataset", "build", "--config", "{d}/drape_unknown.json"], "substepz"),
     ("config min > max frames", ["dataset", "build", "--config", "{d}/min_gt_max.json"], "min_frames"),
     ("config drape list", ["dataset", "build", "--config", "{d}/drape_list.json"], "drape"),
+    ("config device gpu", ["dataset", "build", "--config", "{d}/device_gpu.json"], "device must be one of cpu, cuda, auto"),
+    ("config drape.device", ["dataset", "build", "--config", "{d}/drape_device.json"], "drape.device"),
+    ("config gpus_per_task 0", ["dataset", "build", "--config", "{d}/gpus_zero.json"], "gpus_per_task"),
     ("config test_fraction text", ["dataset", "build", "--config", "{d}/tf_str.json"], "test_fraction"),
     ("config garment_types 5", ["dataset", "build", "--config", "{d}/types_int.json"], "garment_types"),
     ("config garment_types dress", ["dataset", "build", "--config", "{d}/types_dress.json"], "garment_types"),
@@ -401,6 +407,7 @@ CASES = [
     ("drape budget nan", ["drape", "skirt", "--budget", "nan", O, "{d}/dr"], "budget"),
     ("drape budget -1", ["drape", "skirt", "--budget", "-1", O, "{d}/dr"], "budget"),
     ("drape budget inf", ["drape", "skirt", "--budget", "inf", O, "{d}/dr"], "budget"),
+    ("drape device gpu", ["drape", "skirt", "--device", "gpu", O, "{d}/dr"], "--device must be one of"),
     ("betas inf", ["body", "--betas=1e400,0,0,0,0,0,0,0,0,0", O, "{d}/b.obj"], "betas"),
     ("material nan", ["pattern", "skirt", "--material", "stretch=nan", O, "{d}/p"], "stretch"),
     ("material 10^6 items", ["pattern", "skirt", "--material", "x=1," * 3 + "y", O, "{d}/p"], "material"),

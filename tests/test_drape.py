@@ -203,7 +203,8 @@ def test_broken_body_is_build_error(draper, bodies, broken):
 def test_cli_drape_writes_everything(tmp_path):
     out = tmp_path / "d"
     proc = subprocess.run(
-        [sys.executable, "-m", "garment_ops.cli", "drape", "skirt", "--resolution", "coarse", "--out", str(out), "--json"],
+        [sys.executable, "-m", "garment_ops.cli", "drape", "skirt", "--resolution", "coarse", "--out", str(out), "--json",
+         "--device", "auto"],
         cwd=REPO, capture_output=True, text=True, timeout=600,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -212,6 +213,12 @@ def test_cli_drape_writes_everything(tmp_path):
         assert (out / name).stat().st_size > 0, name
     report = json.loads((out / "report.json").read_text())
     assert report["status"] in ("ok", "failed") and "quality" in report and "compile_seconds" in report
+    # --device auto: resolved to where the drape ran (the CPU here unless Warp finds CUDA), and every attempt ran there
+    from garment_ops.drape.device import cuda_available
+
+    assert report["device"] == ("cuda" if cuda_available() else "cpu")
+    assert report["settings"]["device"] == report["device"]
+    assert all(h["settings"]["device"] == report["device"] for h in report["history"])
     assert payload["status"] == report["status"]
     text = (out / "drape.obj").read_text()
     assert text.count("\nv ") == report["n_vertices"] and "\nvt " in text

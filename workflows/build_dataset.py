@@ -41,6 +41,7 @@ from garment_ops.dataset.info import summary as store_summary
 from garment_ops.dataset.config import BuildConfig, load_config
 from garment_ops.errors import GarmentError
 
+from .resources import task_resources
 from .tracking import artifact_location, flatten
 
 log = logging.getLogger("garment.build")
@@ -362,6 +363,7 @@ def _run_build(config: BuildConfig, url: str, lease, *, address: str | None, tty
 
     own_ray = _init_ray(address, config.workers)  # only a Ray this build started is shut down by it
     cpus = float(ray.cluster_resources().get("CPU", 1.0))
+    config, resources = task_resources(config, ray.cluster_resources())  # device resolved; num_cpus, num_gpus
     tracker = Tracker(resolve_mlflow_uri(config, url), config.mlflow_experiment)
     previous = dict(root.attrs).get("mlflow")
     tracker.start(config, url, version, previous)
@@ -371,7 +373,7 @@ def _run_build(config: BuildConfig, url: str, lease, *, address: str | None, tty
                             config.storage_options)
 
     task = ray.remote(simulate_sample).options(
-        num_cpus=1, max_retries=config.max_task_retries, retry_exceptions=[OSError], name="simulate_sample")
+        **resources, max_retries=config.max_task_retries, retry_exceptions=[OSError], name="simulate_sample")
     cfg_ref = ray.put(config.to_dict())
     hard_timeout = config.hard_timeout_s or default_hard_timeout(config.time_budget_s)
     watch_every = min(30.0, hard_timeout / 2.0)

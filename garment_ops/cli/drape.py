@@ -1,4 +1,4 @@
-"""``garment drape``: sew and drape one garment on one body with Newton (CPU)."""
+"""``garment drape``: sew and drape one garment on one body with Newton (CPU, or CUDA with ``--device``)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from .patterns import TYPES, add_sample_args
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "drape",
-        help="drape a garment on a body (Newton Style3D, CPU)",
+        help="drape a garment on a body (Newton Style3D; CPU, or CUDA with --device)",
         description="Build a garment's pattern on a body, sew it, drape it and write drape.obj (template "
         "topology with UVs), body.obj, pattern.json, report.json and preview.png into DIR.",
     )
@@ -21,6 +21,8 @@ def register(subparsers) -> None:
     add_sample_args(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     p.add_argument("--budget", type=float, default=None, metavar="S", help="CPU-time budget per attempt, seconds (the wall clock stops it only far beyond)")
+    p.add_argument("--device", default="cpu", metavar="{cpu,cuda,auto}",
+                   help="Warp device of the simulation: cpu (default), cuda, or auto (cuda when Warp finds one, else cpu)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=run_drape)
 
@@ -37,14 +39,17 @@ def run_drape(args: argparse.Namespace) -> int:
     from garment_ops.patterns import export
     from garment_ops.cli.patterns import sample_from_args
 
+    from garment_ops.drape.device import resolve_device
+
     t0 = time.perf_counter()
+    device = resolve_device(args.device, "--device")  # before any work: CUDA where there is none is one line
     sample, body = sample_from_args(args.type, args)
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise GarmentError(f"cannot create {out}: {exc.strerror or exc}") from None
-    settings = DrapeSettings()
+    settings = DrapeSettings(device=device)
     if args.budget is not None:
         import math
 
@@ -56,6 +61,7 @@ def run_drape(args: argparse.Namespace) -> int:
     result = draper.drape(sample, body)
     report = result.report()
     report["compile_seconds"] = compile_s
+    report["device"] = device
     report["resolution"] = args.resolution
     report["seed"] = args.seed
     report["betas"] = [float(b) for b in body.betas]
@@ -84,8 +90,8 @@ def run_drape(args: argparse.Namespace) -> int:
     q = result.quality
     lines = [
         f"{args.type} ({args.resolution}): {result.status}" + (f", reason {result.reason}" if result.reason else "")
-        + f" after {result.frames} frames, {result.seconds:.1f} s (+{compile_s:.1f} s kernel load), "
-        f"{result.attempts} attempt(s)",
+        + f" after {result.frames} frames, {result.cpu_seconds:.1f} CPU s / {result.seconds:.1f} wall s on {device} "
+        f"(+{compile_s:.1f} wall s kernel load), {result.attempts} attempt(s)",
         f"  penetration {100 * q.inside_fraction:.1f} % of vertices > 2 mm, max {1000 * q.max_penetration_m:.1f} mm; "
         f"strain p99 {100 * q.strain_p99:.1f} %, max {100 * q.strain_max:.1f} %; "
         f"self-intersections {q.self_intersections}; end speed {100 * q.mean_speed:.2f} cm/s",

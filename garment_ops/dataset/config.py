@@ -75,6 +75,12 @@ class BuildConfig:
     hangs: the drape itself stops at its CPU budget."""
     workers: int | None = None
     """CPUs of an embedded Ray (None: all of this machine); ignored on a cluster."""
+    device: str = "cpu"
+    """Where the drapes run: "cpu", "cuda" (Warp's CUDA device; each Ray task asks for
+    ``gpus_per_task`` of a GPU) or "auto" (cuda when the Ray cluster has GPUs, else cpu).
+    Not part of :meth:`identity`: a store may be resumed on another device."""
+    gpus_per_task: float = 0.25
+    """Share of one GPU a drape task asks Ray for on cuda (0.25: four drapes per GPU)."""
     progress_interval_s: float = 30.0
     """Seconds between progress lines when not in a terminal (job logs)."""
 
@@ -117,10 +123,16 @@ class BuildConfig:
         if self.workers is not None:
             _int(self.workers, "workers", 1, MAX_WORKERS)
         _num(self.progress_interval_s, "progress_interval_s", 0.0, MAX_TIME_BUDGET_S, low_open=True)
+        from garment_ops.drape.device import check_device_name  # noqa: PLC0415 (pure, no Warp)
+
+        check_device_name(self.device)
+        _num(self.gpus_per_task, "gpus_per_task", 0.0, 1.0, low_open=True)
         if not isinstance(self.drape, dict):
             raise GarmentError("drape must be a mapping of DrapeSettings overrides")
         if "budget_s" in self.drape:
             raise GarmentError("drape.budget_s cannot be set: the budget is time_budget_s")
+        if "device" in self.drape:
+            raise GarmentError("drape.device cannot be set: the device is the build's device (cpu, cuda or auto)")
         from garment_ops.drape.settings import settings_with  # noqa: PLC0415 (pure, no kernels)
 
         settings_with(self.drape)  # names, types and ranges, like every other field

@@ -21,13 +21,15 @@ from .specs import make_spec, sample_seed
 
 
 def drape_settings(config: BuildConfig):
-    """The DrapeSettings of a build: the overrides, and the per-sample budget
-    split between the first attempt and the gentler retry (1.5x as long)."""
+    """The DrapeSettings of a build: the overrides, the per-sample budget
+    split between the first attempt and the gentler retry (1.5x as long), and the
+    build's device ("auto" resolved in this process: CUDA where Warp finds it)."""
+    from garment_ops.drape.device import resolve_device
     from garment_ops.drape.settings import settings_with
 
     s = settings_with(config.drape)
     budget = config.time_budget_s / 2.5 if config.retry_gentler else config.time_budget_s
-    return dataclasses.replace(s, budget_s=float(budget))
+    return dataclasses.replace(s, budget_s=float(budget), device=resolve_device(config.device))
 
 
 def build_sample(config: BuildConfig, draper, grp, garment_type: str, index: int) -> dict:

@@ -70,8 +70,9 @@ def build_model(
     contact_kd: float = 1.0e-2,
     contact_mu: float = 0.5,
     gravity: float = -9.81,
+    device: str = "cpu",
 ):
-    """A finalized Newton model (CPU) of the garment on a static body.
+    """A finalized Newton model of the garment on a static body, on Warp ``device`` ("cpu", "cuda").
 
     ``x0``: (nw, 3) metres, initial positions of the simulation vertices;
     ``body_verts``: (k, 3) metres and ``body_faces``: (f, 3) int, the collision
@@ -105,7 +106,7 @@ def build_model(
         mesh=newton.Mesh(np.asarray(body_verts, np.float32), np.asarray(body_faces, np.int32).reshape(-1), compute_inertia=False),
         cfg=cfg,
     )
-    model = builder.finalize(device="cpu")
+    model = builder.finalize(device=device)
     model.soft_contact_ke = contact_ke
     model.soft_contact_kd = contact_kd
     model.soft_contact_mu = contact_mu

@@ -184,7 +184,7 @@ def cusick_test(material, settings=None, *, edge_m: float = 0.006, density: floa
             stiff = type(stiff)(stiff.tri_aniso_ke, stiff.edge_aniso_ke, float(density))
         model = build_model(sewn, x, np.asarray(disk.vertices), np.asarray(disk.faces), stiff,
                             particle_radius=s.particle_radius_m, contact_ke=s.contact_ke, contact_kd=s.contact_kd,
-                            contact_mu=s.contact_mu)
+                            contact_mu=s.contact_mu, device=s.device)
         with contextlib.redirect_stdout(io.StringIO()):
             solver = SolverStyle3D(model, config=SolverStyle3D.Config(iterations=s.iterations,
                                                                       linear_iterations=s.linear_iterations))
@@ -195,13 +195,13 @@ def cusick_test(material, settings=None, *, edge_m: float = 0.006, density: floa
         pipe = newton.CollisionPipeline(model, soft_contact_gap=s.contact_gap_m)
         return model, solver, pipe, pipe.contacts(), [model.state(), model.state()], model.control()
 
-    held = (wp.array(clamp.astype(np.int32), dtype=int, device="cpu"),
-            wp.array(x0[clamp].astype(np.float32), dtype=wp.vec3, device="cpu"))
+    held = (wp.array(clamp.astype(np.int32), dtype=int, device=s.device),
+            wp.array(x0[clamp].astype(np.float32), dtype=wp.vec3, device=s.device))
     frames = 0
 
     def clamp_back(st):
         wp.launch(hold_kernel, dim=len(clamp), inputs=[held[0], held[1]],
-                  outputs=[st.particle_q, st.particle_qd], device="cpu")
+                  outputs=[st.particle_q, st.particle_qd], device=s.device)
 
     def run(sim, n_frames, h, sub, stop=None):
         nonlocal frames

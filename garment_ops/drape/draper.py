@@ -46,8 +46,11 @@ class Draper:
     def __init__(self, settings: DrapeSettings | None = None, tolerances: Tolerances | None = None):
         import warp as wp
 
+        from .device import resolve_device
+
         quiet_warp()
         self.settings = settings or DrapeSettings()
+        resolve_device(self.settings.device, "drape device")  # CUDA where there is none: one line, not Warp's traceback
         self.tolerances = tolerances or Tolerances()
         self.compile_seconds = 0.0
         self._warm = False
@@ -128,10 +131,10 @@ class Draper:
         kd = s.sew_damping * m / dt
         rest = np.linalg.norm(x0[pairs[:, 0]] - x0[pairs[:, 1]], axis=1)
         return (
-            wp.array(pairs.astype(np.int32), dtype=int, device="cpu"),
-            wp.array(rest.astype(np.float32), dtype=float, device="cpu"),
-            wp.array(ke.astype(np.float32), dtype=float, device="cpu"),
-            wp.array(kd.astype(np.float32), dtype=float, device="cpu"),
+            wp.array(pairs.astype(np.int32), dtype=int, device=s.device),
+            wp.array(rest.astype(np.float32), dtype=float, device=s.device),
+            wp.array(ke.astype(np.float32), dtype=float, device=s.device),
+            wp.array(kd.astype(np.float32), dtype=float, device=s.device),
         )
 
     def _build(self, sewn, x0, cv, cf, material, s: DrapeSettings):
@@ -143,7 +146,7 @@ class Draper:
         model = build_model(
             sewn, x0, cv, cf, style3d_stiffness(material),
             particle_radius=s.particle_radius_m, contact_ke=s.contact_ke, contact_kd=s.contact_kd,
-            contact_mu=s.contact_mu,
+            contact_mu=s.contact_mu, device=s.device,
         )
         with contextlib.redirect_stdout(io.StringIO()):  # "precompute() took ..."
             solver = SolverStyle3D(model, config=SolverStyle3D.Config(iterations=s.iterations, linear_iterations=s.linear_iterations))
@@ -169,7 +172,7 @@ class Draper:
         if s.equilibrium_frames == 0:  # no check asked for: nothing to gate
             tol = replace(tol, max_equilibrium_mean_m=None, max_equilibrium_p95_m=None)
         x0, layout_gap = place(sample, sewn, verts, gap=s.gap_m)
-        x0 = push_outside(x0, cv, cf, s.placement_clearance_m)
+        x0 = push_outside(x0, cv, cf, s.placement_clearance_m, device=s.device)
         place_template = x0[sewn.weld]
         dt = 1.0 / (s.fps * s.substeps)
         seam_gaps: dict = {}
@@ -206,12 +209,12 @@ class Draper:
                     s0.clear_forces()
                     if springs is not None:
                         wp.launch(seam_spring_kernel, dim=springs[0].shape[0],
-                                  inputs=[s0.particle_q, s0.particle_qd, *springs], outputs=[s0.particle_f], device="cpu")
+                                  inputs=[s0.particle_q, s0.particle_qd, *springs], outputs=[s0.particle_f], device=s.device)
                     solver.step(s0, s1, control, contacts, dt)
                     s0, s1 = s1, s0
                     if held is not None:
                         wp.launch(hold_kernel, dim=held[0].shape[0], inputs=[held[0], held[1]],
-                                  outputs=[s0.particle_q, s0.particle_qd], device="cpu")
+                                  outputs=[s0.particle_q, s0.particle_qd], device=s.device)
                 frames += 1
                 q = s0.particle_q.numpy().astype(np.float64)
                 if not np.all(np.isfinite(q)) or np.ptp(q, axis=0).max() > tol.explode_extent_m:
@@ -276,8 +279,8 @@ class Draper:
             if len(pins):
                 # held by putting them back after every step (zero-mass pins made
                 # Style3D's self-collision explode where they touch other cloth)
-                held = (wp.array(pins.astype(np.int32), dtype=int, device="cpu"),
-                        wp.array(x_now[pins].astype(np.float32), dtype=wp.vec3, device="cpu"))
+                held = (wp.array(pins.astype(np.int32), dtype=int, device=s.device),
+                        wp.array(x_now[pins].astype(np.float32), dtype=wp.vec3, device=s.device))
             run(s.drape_frames, lambda q, st: False)
             if not exploded and not timed_out:
                 failed = rebuild(sample.material)
@@ -322,7 +325,7 @@ class Draper:
             qual.extent_m = float(np.nanmax(np.ptp(q, axis=0))) if np.any(np.isfinite(q)) else float("inf")
             reason = "exploded"
         else:
-            qual = _quality.measure(sample, sewn, xp, q, qd, motion, verts, faces, layout_gap, tol)
+            qual = _quality.measure(sample, sewn, xp, q, qd, motion, verts, faces, layout_gap, tol, device=s.device)
             if trace:
                 qual.equilibrium_s, qual.equilibrium_mean_m, qual.equilibrium_p95_m, qual.equilibrium_max_m = trace[-1]
                 qual.equilibrium_trace = [t[:3] for t in trace]

@@ -381,19 +381,20 @@ def _wrap_sleeves(sample, sewn: SewnMesh, x: np.ndarray, xz: np.ndarray, sleeve_
     return out
 
 
-def push_outside(points: np.ndarray, verts: np.ndarray, faces: np.ndarray, clearance: float) -> np.ndarray:
+def push_outside(points: np.ndarray, verts: np.ndarray, faces: np.ndarray, clearance: float,
+                 device: str = "cpu") -> np.ndarray:
     """Points (n, 3) moved ``clearance`` metres outside a closed mesh where they
-    start inside it or closer than that (a safety net of the placement)."""
+    start inside it or closer than that (a safety net of the placement), on Warp ``device``."""
     import warp as wp
 
     from .kernels import push_outside_kernel
 
     mesh = wp.Mesh(
-        points=wp.array(np.asarray(verts, np.float32), dtype=wp.vec3, device="cpu"),
-        indices=wp.array(np.asarray(faces, np.int32).reshape(-1), dtype=wp.int32, device="cpu"),
+        points=wp.array(np.asarray(verts, np.float32), dtype=wp.vec3, device=device),
+        indices=wp.array(np.asarray(faces, np.int32).reshape(-1), dtype=wp.int32, device=device),
         support_winding_number=True,
     )
-    pts = wp.array(np.asarray(points, np.float32), dtype=wp.vec3, device="cpu")
-    out = wp.zeros(len(points), dtype=wp.vec3, device="cpu")
-    wp.launch(push_outside_kernel, dim=len(points), inputs=[mesh.id, pts, float(clearance), 1.0], outputs=[out], device="cpu")
+    pts = wp.array(np.asarray(points, np.float32), dtype=wp.vec3, device=device)
+    out = wp.zeros(len(points), dtype=wp.vec3, device=device)
+    wp.launch(push_outside_kernel, dim=len(points), inputs=[mesh.id, pts, float(clearance), 1.0], outputs=[out], device=device)
     return out.numpy().astype(np.float64)

@@ -8,20 +8,21 @@ from .sewing import SewnMesh, weld_output
 from .result import Quality, Tolerances
 
 
-def signed_distance(points: np.ndarray, verts: np.ndarray, faces: np.ndarray, max_dist: float = 1.0) -> np.ndarray:
-    """Signed distance (n,) metres of points to a closed mesh; negative inside."""
+def signed_distance(points: np.ndarray, verts: np.ndarray, faces: np.ndarray, max_dist: float = 1.0,
+                    device: str = "cpu") -> np.ndarray:
+    """Signed distance (n,) metres of points to a closed mesh; negative inside (computed on Warp ``device``)."""
     import warp as wp
 
     from .kernels import signed_distance_kernel
 
     mesh = wp.Mesh(
-        points=wp.array(np.asarray(verts, np.float32), dtype=wp.vec3, device="cpu"),
-        indices=wp.array(np.asarray(faces, np.int32).reshape(-1), dtype=wp.int32, device="cpu"),
+        points=wp.array(np.asarray(verts, np.float32), dtype=wp.vec3, device=device),
+        indices=wp.array(np.asarray(faces, np.int32).reshape(-1), dtype=wp.int32, device=device),
         support_winding_number=True,
     )
-    pts = wp.array(np.asarray(points, np.float32), dtype=wp.vec3, device="cpu")
-    out = wp.zeros(len(points), dtype=float, device="cpu")
-    wp.launch(signed_distance_kernel, dim=len(points), inputs=[mesh.id, pts, float(max_dist)], outputs=[out], device="cpu")
+    pts = wp.array(np.asarray(points, np.float32), dtype=wp.vec3, device=device)
+    out = wp.zeros(len(points), dtype=float, device=device)
+    wp.launch(signed_distance_kernel, dim=len(points), inputs=[mesh.id, pts, float(max_dist)], outputs=[out], device=device)
     return out.numpy().astype(np.float64)
 
 
@@ -33,24 +34,24 @@ def mesh_edges(faces: np.ndarray) -> np.ndarray:
     return np.unique(e, axis=0)
 
 
-def self_intersections(points: np.ndarray, faces: np.ndarray) -> int:
-    """Number of (edge, triangle) pairs that cross, excluding neighbours."""
+def self_intersections(points: np.ndarray, faces: np.ndarray, device: str = "cpu") -> int:
+    """Number of (edge, triangle) pairs that cross, excluding neighbours (counted on Warp ``device``)."""
     import warp as wp
 
     from .kernels import edge_triangle_intersections_kernel
 
     p = np.asarray(points, np.float32)
     f = np.asarray(faces, np.int32)
-    wpts = wp.array(p, dtype=wp.vec3, device="cpu")
-    mesh = wp.Mesh(points=wpts, indices=wp.array(f.reshape(-1), dtype=wp.int32, device="cpu"))
+    wpts = wp.array(p, dtype=wp.vec3, device=device)
+    mesh = wp.Mesh(points=wpts, indices=wp.array(f.reshape(-1), dtype=wp.int32, device=device))
     edges = mesh_edges(f).astype(np.int32)
-    hits = wp.zeros(len(edges), dtype=int, device="cpu")
+    hits = wp.zeros(len(edges), dtype=int, device=device)
     wp.launch(
         edge_triangle_intersections_kernel,
         dim=len(edges),
-        inputs=[mesh.id, wpts, wp.array(f, dtype=int, device="cpu"), wp.array(edges, dtype=int, device="cpu")],
+        inputs=[mesh.id, wpts, wp.array(f, dtype=int, device=device), wp.array(edges, dtype=int, device=device)],
         outputs=[hits],
-        device="cpu",
+        device=device,
     )
     return int(hits.numpy().sum())
 
@@ -139,15 +140,16 @@ def measure(
     body_faces: np.ndarray,
     seam_gap_before: float,
     tol: Tolerances,
+    device: str = "cpu",
 ) -> Quality:
-    """All figures of the final state ``q`` (nw, 3) with velocities ``qd``."""
+    """All figures of the final state ``q`` (nw, 3) with velocities ``qd`` (Warp queries on ``device``)."""
     qual = Quality(layout_seam_gap_m=float(seam_gap_before))
     finite = bool(np.all(np.isfinite(q)))
     qual.finite = finite
     if not finite:
         return qual
     qual.extent_m = float(np.max(np.ptp(q, axis=0)))
-    sd = signed_distance(q, body_verts, body_faces)
+    sd = signed_distance(q, body_verts, body_faces, device=device)
     inside = -sd
     qual.inside_fraction = float(np.mean(inside > tol.inside_depth_m))
     qual.max_penetration_m = float(max(0.0, inside.max()))
@@ -163,7 +165,7 @@ def measure(
     qual.strain_p999 = float(np.percentile(tens, 99.9))
     qual.strain_max = float(tens.max())
     qual.compression_p01 = float(np.percentile(edge_strain(sewn, out, pattern=True), 1))
-    qual.self_intersections = self_intersections(q, sewn.faces)
+    qual.self_intersections = self_intersections(q, sewn.faces, device=device)
     sp = np.linalg.norm(qd, axis=1)
     qual.mean_speed = float(sp.mean())
     qual.max_speed = float(sp.max())

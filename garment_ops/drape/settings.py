@@ -140,6 +140,11 @@ class DrapeSettings:
     :class:`~garment_ops.drape.result.Tolerances` gate (5 / 15 mm): a drape that
     still moves is ``not_static``. The returned drape is the end state before the
     check. 0 turns the check and its gate off."""
+    device: str = "cpu"
+    """Warp device the drape runs on: "cpu" or "cuda" (the resolved form of a
+    build config's or ``garment drape``'s cpu | cuda | auto, see
+    :func:`~garment_ops.drape.device.resolve_device`). Every model, array and
+    launch of the drape is put on it."""
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -164,7 +169,8 @@ WALL_FACTOR = 4.0
 WALL_SLACK_S = 30.0
 
 SETTING_RANGES: dict = {
-    # name: (type, low, high, low excluded); type "int", "float", "bool" or "float?" (a number or None)
+    # name: (type, low, high, low excluded); type "int", "float", "bool", "float?" (a number or None)
+    # or "choice" (low: the allowed strings)
     "fps": ("float", 1.0, 10_000.0, False),
     "substeps": ("int", 1, 10_000, False),
     "iterations": ("int", 1, 1_000, False),
@@ -196,6 +202,7 @@ SETTING_RANGES: dict = {
     "relax_stretch": ("float?", 0.0, 1.0e6, True),
     "relax_frames": ("int", 0, 1_000_000, False),
     "equilibrium_frames": ("int", 0, 1_000_000, False),
+    "device": ("choice", ("cpu", "cuda"), None, False),
 }
 """Type and range of every :class:`DrapeSettings` field (a build config's ``drape``
 overrides are checked against it; a test keeps it complete)."""
@@ -216,6 +223,9 @@ def check_settings(s) -> None:
                 raise ParameterError(f"{what} must be true or false, got {clip(v)}")
         elif kind == "float?" and v is None:
             continue
+        elif kind == "choice":
+            if not isinstance(v, str) or v not in low:
+                raise ParameterError(f"{what} must be one of {', '.join(low)}, got {clip(v)}")
         else:
             check_number(v, what, low, high, low_open=low_open, integer=kind == "int")
     if s.min_frames > s.max_frames:
