@@ -63,12 +63,18 @@ def enter(stack: contextlib.ExitStack, rev: str | None) -> tuple[Path, str] | No
 
 
 def run_main(main) -> int:
-    """A benchmark's ``main()``, with a BaselineError as one line on stderr and exit status 2."""
+    """A benchmark's ``main()``, with a BaselineError or our own GarmentError (bad
+    input, e.g. ``--device cuda`` where there is none) as one line on stderr and exit status 2."""
     import sys
 
     try:
         return main()
     except BaselineError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:  # GarmentError is a ValueError of garment_ops
+        if not type(exc).__module__.startswith("garment_ops"):
+            raise
         print(f"error: {exc}", file=sys.stderr)
         return 2
 
@@ -93,3 +99,57 @@ def ratio(current: float | None, base: float | None) -> float | None:
     if current is None or base is None or base == 0:
         return None
     return current / base
+
+
+# ---------------------------------------------------------------- quality side by side
+
+QUALITY_FIGURES = (
+    # (key in a drape's quality, label, scale to the printed unit, unit)
+    ("seam_gap_m", "seam gap", 1000.0, "mm"),
+    ("max_penetration_m", "penetration", 1000.0, "mm"),
+    ("inside_fraction", "inside", 100.0, "%"),
+    ("strain_p99", "strain p99", 100.0, "%"),
+    ("equilibrium_mean_m", "equil. mean", 1000.0, "mm"),
+    ("equilibrium_p95_m", "equil. p95", 1000.0, "mm"),
+)
+"""The quality figures a speed change must not make worse (DrapeResult.quality names;
+the equilibrium gate is 5 / 15 mm, see garment_ops.drape.Tolerances)."""
+
+
+def quality_of(q) -> dict:
+    """{key: float} of :data:`QUALITY_FIGURES` from a Quality object or a mapping
+    (``quality.<key>`` names of a store's stats are accepted); NaN where absent."""
+    out = {}
+    for key, *_ in QUALITY_FIGURES:
+        v = q.get(key, q.get(f"quality.{key}")) if isinstance(q, dict) else getattr(q, key, None)
+        out[key] = float("nan") if v is None else float(v)
+    return out
+
+
+def quality_summary(rows: list[dict]) -> dict:
+    """Ok rate and, per figure, the median and worst (largest) over the drapes of
+    ``rows`` (each {"ok": bool, "quality": quality_of(...)}); NaN figures skipped."""
+    import math
+    import statistics
+
+    out = {"n": len(rows), "ok_rate": sum(bool(r["ok"]) for r in rows) / len(rows) if rows else float("nan")}
+    for key, *_ in QUALITY_FIGURES:
+        vals = [r["quality"][key] for r in rows if math.isfinite(r["quality"].get(key, float("nan")))]
+        out[key] = {"median": statistics.median(vals) if vals else None, "max": max(vals) if vals else None}
+    return out
+
+
+def print_quality(table: dict, title: str) -> None:
+    """``table``: {group (e.g. a type): {label (a revision): quality_summary}} as one
+    table, revisions side by side per group (median, worst in brackets)."""
+    print(title)
+    head = "".join(f" {lab + ' (' + unit + ')':>20s}" for _, lab, _, unit in QUALITY_FIGURES)
+    print(f"{'':8s} {'revision':>12s} {'ok rate':>8s}{head}")
+    for group, by_label in table.items():
+        for label, s in by_label.items():
+            cells = []
+            for key, _, scale, _ in QUALITY_FIGURES:
+                m, w = s[key]["median"], s[key]["max"]
+                cells.append(" " + ("n/a" if m is None else f"{scale * m:.2f} [{scale * w:.2f}]").rjust(20))
+            print(f"{group:8s} {label:>12s} {100 * s['ok_rate']:7.0f}%{''.join(cells)}")
+    print("(median over the drapes, worst in brackets; ok rate over all drapes; equilibrium gate 5 / 15 mm)")

@@ -1,7 +1,7 @@
 """Drape N random samples per garment type on random bodies and print the cost.
 
     python benchmarks/bench_drape.py [--n 5] [--types skirt shirt kimono] [--resolution default]
-                                     [--baseline REV] [--json]
+                                     [--device cpu|cuda|auto] [--baseline REV] [--json]
 
 Per type: median CPU seconds and median wall seconds per drape (one process =
 one core; kernel compile/load excluded and printed apart), drapes per core-hour
@@ -9,7 +9,13 @@ one core; kernel compile/load excluded and printed apart), drapes per core-hour
 per hour (from the mean wall seconds: what this machine delivered just now),
 the share of drapes that succeeded and the failure reasons. Samples and bodies
 are drawn from seeds 0..N-1, so a run is reproducible. On a shared machine the
-two differ (1.3-2.5x seen): quote CPU seconds for the code's cost.
+two differ (1.3-2.5x seen): quote CPU seconds for the code's cost. CPU seconds
+are ``time.process_time`` of the draping process (all its threads), which is
+also what ``DrapeResult.cpu_seconds`` and the budgets count; ``DrapeResult.seconds``
+is wall seconds. A second table gives the quality figures a speed-up must not
+make worse (ok rate, seam gap, penetration, strain, the equilibrium check), per
+revision side by side. ``--device cuda`` drapes on Warp's CUDA device (a GPU's
+drapes per hour are then the figure to quote: CPU seconds count only the host).
 
 ``--baseline REV`` runs the same benchmark at git revision REV side by side:
 REV is checked out into a temporary worktree (removed afterwards), one worker
@@ -57,22 +63,35 @@ def _scene(gt: str, i: int, resolution: str):
 
 
 def _row(gt: str, i: int, sample, r, wall_s: float, cpu_s: float) -> dict:
+    from baseline import quality_of
+
     rc = getattr(r, "cpu_seconds", None)  # absent in revisions before issue 20
     return {"type": gt, "i": i, "status": r.status, "reason": r.reason, "wall_s": wall_s, "cpu_s": cpu_s,
             "result_seconds": r.seconds, "result_cpu_seconds": rc, "frames": r.frames, "attempts": r.attempts,
-            "n_vertices": len(sample.mesh.rest_cm)}
+            "n_vertices": len(sample.mesh.rest_cm), "ok": r.status == "ok", "quality": quality_of(r.quality)}
 
 
-def _worker(code: str, resolution: str) -> int:
+def _draper(device: str):
+    """A Draper of the code on sys.path on ``device`` (the default Draper() on cpu,
+    so a revision from before the device option works as a baseline)."""
+    from garment_ops.drape import Draper, DrapeSettings
+
+    if device == "cpu":
+        return Draper()
+    from garment_ops.drape.device import resolve_device  # absent before issue 20: --device needs it
+
+    return Draper(DrapeSettings(device=resolve_device(device, "--device")))
+
+
+def _worker(code: str, resolution: str, device: str) -> int:
     """Serve drapes over stdin/stdout: ``{"type", "i"}`` -> "ready", then "go" -> the row."""
     sys.path.insert(0, code)
-    from garment_ops.drape import Draper
 
     def say(obj):
         sys.stdout.write(MARK + json.dumps(obj) + "\n")
         sys.stdout.flush()
 
-    draper = Draper()
+    draper = _draper(device)
     say({"compile_s": draper.warm_up()})
     for line in sys.stdin:
         req = json.loads(line)
@@ -90,11 +109,9 @@ class InProcess:
 
     label = "current"
 
-    def __init__(self, resolution: str):
-        from garment_ops.drape import Draper
-
+    def __init__(self, resolution: str, device: str):
         self.resolution = resolution
-        self.draper = Draper()
+        self.draper = _draper(device)
         self.compile_s = self.draper.warm_up()
 
     def drape(self, gt: str, i: int) -> dict:
@@ -110,12 +127,13 @@ class InProcess:
 class Subprocess:
     """A worker process draping with the code at ``code`` (PYTHONPATH=code)."""
 
-    def __init__(self, label: str, code: Path, resolution: str):
+    def __init__(self, label: str, code: Path, resolution: str, device: str):
         from baseline import worker_env
 
         self.label = label
         self.proc = subprocess.Popen(
-            [sys.executable, str(Path(__file__).resolve()), "--worker", str(code), "--resolution", resolution],
+            [sys.executable, str(Path(__file__).resolve()), "--worker", str(code), "--resolution", resolution,
+             "--device", device],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=worker_env(code), cwd=str(code))
         self.compile_s = self._read()["compile_s"]
 
@@ -181,9 +199,11 @@ def _fmt(v, spec: str) -> str:
 
 
 def print_table(payload: dict) -> None:
+    import baseline
+
     revs = payload["revisions"]
-    print(f"drape benchmark ({payload['resolution']} resolution, {payload['n']} random sample(s) per type, 1 core "
-          f"per drape); kernel compile/load excluded: "
+    print(f"drape benchmark ({payload['resolution']} resolution, {payload['n']} random sample(s) per type, "
+          f"device {payload.get('device', 'cpu')}, 1 core per drape); kernel compile/load excluded: "
           + ", ".join(f"{k} {v['compile_seconds']:.1f} s" for k, v in revs.items()))
     print(f"{'type':8s} {'revision':>12s} {'median cpu s':>12s} {'median wall s':>13s} {'drapes/core-h':>13s} "
           f"{'drapes/h':>9s} {'cpu/wall':>8s} {'success':>8s}  reasons")
@@ -202,6 +222,11 @@ def print_table(payload: dict) -> None:
     if "ratio" in payload:
         print("(cur/base: current / baseline of each figure; below 1 for seconds, above 1 for drapes per hour is "
               "faster; both revisions drape each sample in turn, so they share the machine's state)")
+    print("(CPU: process_time of the draping process, what budgets and DrapeResult.cpu_seconds count; "
+          "wall: perf_counter, what DrapeResult.seconds counts)")
+    print()
+    baseline.print_quality({gt: {name: rev["quality"][gt] for name, rev in revs.items()} for gt in payload["types"]},
+                           "quality of the same drapes (DrapeResult.quality), revisions side by side:")
 
 
 # ---------------------------------------------------------------- main
@@ -212,23 +237,29 @@ def main(argv=None) -> int:
     ap.add_argument("--n", type=int, default=5, help="samples per type")
     ap.add_argument("--types", nargs="+", default=["skirt", "shirt", "kimono"])
     ap.add_argument("--resolution", choices=("coarse", "default"), default="default")
+    ap.add_argument("--device", choices=("cpu", "cuda", "auto"), default="cpu",
+                    help="Warp device of the drapes (cuda: a GPU; auto: cuda where Warp finds one)")
     ap.add_argument("--baseline", metavar="REV", help="also run git revision REV, side by side, and print ratios")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--worker", metavar="CODE", help=argparse.SUPPRESS)  # internal: serve drapes with CODE's code
     args = ap.parse_args(argv)
     if args.worker:
-        return _worker(args.worker, args.resolution)
+        return _worker(args.worker, args.resolution, args.device)
 
     import baseline
 
+    sys.path.insert(0, str(REPO))
+    from garment_ops.drape.device import resolve_device
+
+    device = resolve_device(args.device, "--device")  # CUDA where there is none: one line (run_main), no workers
     t0 = time.perf_counter()
     with contextlib.ExitStack() as stack:
         base = baseline.enter(stack, args.baseline)
         if base:
-            runners = [Subprocess(f"base {base[1]}", base[0], args.resolution), Subprocess("current", REPO, args.resolution)]
+            runners = [Subprocess(f"base {base[1]}", base[0], args.resolution, device),
+                       Subprocess("current", REPO, args.resolution, device)]
         else:
-            sys.path.insert(0, str(REPO))
-            runners = [InProcess(args.resolution)]
+            runners = [InProcess(args.resolution, device)]
         for r in runners:
             stack.callback(r.close)
         rows = {r.label: {gt: [] for gt in args.types} for r in runners}
@@ -246,8 +277,9 @@ def main(argv=None) -> int:
                           f"{'' if rc is None else f'(result: cpu {rc:.1f} s) '}{row['frames']:4d} frames "
                           f"{row['attempts']} attempt(s) ({row['n_vertices']} vertices)", file=sys.stderr, flush=True)
         revs = {r.label: {"compile_seconds": r.compile_s, "types": {gt: summarise(rows[r.label][gt]) for gt in args.types},
+                          "quality": {gt: baseline.quality_summary(rows[r.label][gt]) for gt in args.types},
                           "samples": rows[r.label]} for r in runners}
-    payload = {"resolution": args.resolution, "n": args.n, "types": args.types, "revisions": revs,
+    payload = {"resolution": args.resolution, "n": args.n, "types": args.types, "device": device, "revisions": revs,
                "total_seconds": time.perf_counter() - t0}
     if args.baseline:
         base, cur = revs[runners[0].label]["types"], revs["current"]["types"]
