@@ -82,7 +82,7 @@ def main(argv=None) -> int:
                              "seconds": r.seconds}
                 print(f"  stretch {stretch:g} bend {bend:.2g} [{name}]: DC {100 * r.drape_coefficient:5.1f} %, "
                       f"{r.folds} folds, {r.frames} frames{'' if r.settled else ' (not static)'}, "
-                      f"check {1e3 * r.equilibrium_mean_m:.1f}/{1e3 * r.equilibrium_p95_m:.1f} mm, {r.seconds:.0f} s",
+                      f"check {1e3 * r.equilibrium_mean_m:.1f}/{1e3 * r.equilibrium_p95_m:.1f} mm, {r.seconds:.0f} wall s",
                       file=sys.stderr, flush=True)
                 if name == "recipe":
                     shown.append(r)

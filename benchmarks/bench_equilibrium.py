@@ -8,7 +8,7 @@ draped with the project's recipe (DrapeSettings, changed by ``--set``), then its
 end state is continued with the same model at a quarter of the time step for
 ``--check-frames`` frames (30 = 0.5 s). Prints per sample the mean and p95
 displacement after 0.05 s (the drape's own, cheap check: ``equilibrium_frames``
-= 3) and at the end of the long continuation, and the drape's seconds without
+= 3) and at the end of the long continuation, and the drape's wall seconds without
 the check. Targets (issue 12): mean < 5 mm and p95 < 15 mm.
 """
 
@@ -67,13 +67,14 @@ def main(argv=None) -> int:
             r = draper.drape(sample, body)
             tr = r.quality.equilibrium_trace
             row = {"seed": i, "status": r.status, "reason": r.reason, "frames": r.frames,
-                   "drape_s": r.seconds - r.check_seconds, "check_s": r.check_seconds,
+                   "drape_s": r.seconds - r.check_seconds, "check_s": r.check_seconds, "cpu_s": r.cpu_seconds,
                    "short_mean_m": tr[cheap][1] if tr else None, "short_p95_m": tr[cheap][2] if tr else None,
                    "long_s": tr[-1][0] if tr else None, "long_mean_m": tr[-1][1] if tr else None,
                    "long_p95_m": tr[-1][2] if tr else None}
             per.append(row)
             if tr:
-                print(f"  {gt} #{i}: {r.status:6s} {r.reason or '':12s} drape {row['drape_s']:5.1f} s {r.frames:4d} frames | "
+                print(f"  {gt} #{i}: {r.status:6s} {r.reason or '':12s} drape {row['drape_s']:5.1f} wall s "
+                      f"({r.cpu_seconds:.1f} CPU s with the check) {r.frames:4d} frames | "
                       f"0.05 s: mean {1e3 * row['short_mean_m']:5.1f} p95 {1e3 * row['short_p95_m']:5.1f} mm | "
                       f"{row['long_s']:.2f} s: mean {1e3 * row['long_mean_m']:5.1f} p95 {1e3 * row['long_p95_m']:5.1f} mm",
                       file=sys.stderr, flush=True)
@@ -87,14 +88,14 @@ def main(argv=None) -> int:
         return 0
     print(f"equilibrium check ({args.resolution} resolution, seeds 0..{args.n - 1}, overrides {payload['settings'] or 'none'}; "
           f"continued at dt/4; targets mean < 5 mm, p95 < 15 mm)")
-    print(f"{'type':8s} {'drape s':>8s} {'0.05 s mean':>12s} {'p95':>6s} {'long mean':>10s} {'p95':>6s}  (mm, medians)")
+    print(f"{'type':8s} {'drape wall s':>12s} {'0.05 s mean':>12s} {'p95':>6s} {'long mean':>10s} {'p95':>6s}  (mm, medians)")
     for gt, per in rows.items():
         ok = [p for p in per if p["long_mean_m"] is not None]
         if not ok:
             print(f"{gt:8s}  no drape reached the check")
             continue
         med = {k: statistics.median(p[k] for p in ok) for k in ("drape_s", "short_mean_m", "short_p95_m", "long_mean_m", "long_p95_m")}
-        print(f"{gt:8s} {med['drape_s']:8.1f} {1e3 * med['short_mean_m']:12.1f} {1e3 * med['short_p95_m']:6.1f} "
+        print(f"{gt:8s} {med['drape_s']:12.1f} {1e3 * med['short_mean_m']:12.1f} {1e3 * med['short_p95_m']:6.1f} "
               f"{1e3 * med['long_mean_m']:10.1f} {1e3 * med['long_p95_m']:6.1f}")
     return 0
 

@@ -56,14 +56,14 @@ def main(argv=None) -> int:
     for name, mat in FABRICS.items():
         sample = make_sample("skirt", measurements=measure(body), material=Material(**mat), resolution=args.resolution)
         r = draper.drape(sample, body)
-        row = {"material": mat, "status": r.status, "reason": r.reason, "seconds": r.seconds, "frames": r.frames,
+        row = {"material": mat, "status": r.status, "reason": r.reason, "seconds": r.seconds, "cpu_seconds": r.cpu_seconds, "frames": r.frames,
                "check_mean_m": r.quality.equilibrium_mean_m, "check_p95_m": r.quality.equilibrium_p95_m}
         if r.verts is not None and r.status == "ok":
             prof = hem_profile(r.verts.astype(np.float64), args.resolution)
             row.update(hem_radius_m=float(prof.mean()), folds=fold_count(prof))
         rows[name] = row
         hem = f"hem {100 * row['hem_radius_m']:.1f} cm, {row['folds']} folds" if "folds" in row else "no hem measure"
-        print(f"  {name}: {r.status} {r.reason or ''} {r.seconds:.1f} s, {hem}", file=sys.stderr, flush=True)
+        print(f"  {name}: {r.status} {r.reason or ''} {r.seconds:.1f} wall s ({r.cpu_seconds:.1f} CPU s), {hem}", file=sys.stderr, flush=True)
         if args.out and r.verts is not None:
             from garment_ops.drape.preview import render_preview
 

@@ -164,7 +164,7 @@ def main(argv=None) -> int:
             log(f"  #{row['sample']} body {j}: HOG to the original sketch, simulated: naive "
                 f"{_f(row.get('hog_sim_naive'))}, retargeted " + ", ".join(
                     f"{_f(c.get('hog_sim'))} ({v}, style {c['style_naive']:.3f} -> {c['style']:.3f})"
-                    for v, c in row["variants"].items()) + f"; {row['sim_seconds']:.0f} s of drapes")
+                    for v, c in row["variants"].items()) + f"; {row['sim_seconds']:.0f} wall s of drapes")
 
     def share(v, key: str):
         pairs = [(r[f"{key}_naive"], r["variants"][v][key]) for r in rows

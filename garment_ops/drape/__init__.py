@@ -1,4 +1,4 @@
-"""Draping sewing patterns on bodies with Newton's Style3D cloth solver (CPU).
+"""Draping sewing patterns on bodies with Newton's Style3D cloth solver (on the CPU, or CUDA: ``DrapeSettings.device``).
 
     from garment_ops.drape import Draper
     draper = Draper()                      # one per process/core: kernels load once
