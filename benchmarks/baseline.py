@@ -153,3 +153,48 @@ def print_quality(table: dict, title: str) -> None:
                 cells.append(" " + ("n/a" if m is None else f"{scale * m:.2f} [{scale * w:.2f}]").rjust(20))
             print(f"{group:8s} {label:>12s} {100 * s['ok_rate']:7.0f}%{''.join(cells)}")
     print("(median over the drapes, worst in brackets; ok rate over all drapes; equilibrium gate 5 / 15 mm)")
+
+
+# ---------------------------------------------------------------- builds (bench_dataset, estimate_build)
+
+
+def embedded_build(cfg, workers: int, tmp: Path):
+    """``run_build(cfg)`` (the code on sys.path) on an embedded Ray of ``workers``
+    CPUs with its files under ``tmp``; returns the BuildReport."""
+    import ray
+
+    from workflows.build_dataset import run_build
+
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    ray.init(address="local", num_cpus=workers, include_dashboard=False, log_to_driver=False,
+             _temp_dir=str(tmp / "ray"))
+    try:
+        return run_build(cfg, tty=False)
+    finally:
+        ray.shutdown()
+
+
+def stored_samples(url: str) -> dict:
+    """{type: [row]} of a store's finished samples, each row {"ok", "quality"
+    (:func:`quality_of`), "drape_cpu_s", "drape_wall_s", "compile_s"}: what each
+    sample's task recorded (``drape_cpu_seconds`` is its DrapeResult.cpu_seconds;
+    NaN in stores made before that stat existed)."""
+    import numpy as np
+    import zarr
+
+    from garment_ops.dataset import store as S
+
+    root = zarr.open_group(url, mode="r")
+    out: dict = {}
+    for t in sorted(root.group_keys()):
+        g = root[t]
+        names = list(g.attrs["stats_names"])
+        status, stats = np.asarray(g["status"][:]), np.asarray(g["stats"][:], np.float64)
+        out[t] = []
+        for i in np.flatnonzero(status != S.PENDING):
+            st = dict(zip(names, stats[i].tolist()))
+            out[t].append({"ok": int(status[i]) == S.OK, "quality": quality_of(st),
+                           "drape_cpu_s": st.get("drape_cpu_seconds", float("nan")),
+                           "drape_wall_s": st.get("drape_seconds", float("nan")),
+                           "compile_s": st.get("compile_seconds", float("nan"))})
+    return out

@@ -56,46 +56,23 @@ def store_figures(url: str) -> dict:
     (``drape_cpu_seconds``; None in stores made before that stat existed)."""
     import math
 
-    import numpy as np
-    import zarr
+    from baseline import stored_samples
 
-    from baseline import quality_of
-    from garment_ops.dataset import store as S
-
-    root = zarr.open_group(url, mode="r")
-    rows: dict = {}
-    cpu, have_cpu = 0.0, True
-    for t in sorted(root.group_keys()):
-        g = root[t]
-        names = list(g.attrs["stats_names"])
-        status, stats = np.asarray(g["status"][:]), np.asarray(g["stats"][:], np.float64)
-        rows[t] = []
-        for i in np.flatnonzero(status != S.PENDING):
-            st = dict(zip(names, stats[i].tolist()))
-            rows[t].append({"ok": int(status[i]) == S.OK, "quality": quality_of(st)})
-            v = st.get("drape_cpu_seconds")
-            if v is None or not math.isfinite(v):
-                have_cpu = False
-            else:
-                cpu += v
-    return {"rows": rows, "drape_cpu_s": cpu if have_cpu else None}
+    rows = stored_samples(url)
+    cpu = [r["drape_cpu_s"] for per in rows.values() for r in per]
+    total = sum(cpu) if all(math.isfinite(v) for v in cpu) else None
+    return {"rows": {t: [{"ok": r["ok"], "quality": r["quality"]} for r in per] for t, per in rows.items()},
+            "drape_cpu_s": total}
 
 
 def run(config_path: str, workers: int, samples_per_type: int | None, device: str, tmp: Path) -> dict:
-    import ray
-
+    from baseline import embedded_build
     from garment_ops.dataset.config import load_config
-    from workflows.build_dataset import run_build
 
     extra = {} if device == "cpu" else {"device": device}  # a revision before the device option builds on cpu
     cfg = load_config(config_path, store=str(tmp / f"bench-{workers}.zarr"), mlflow_uri="off",
                       samples_per_type=samples_per_type, workers=workers, **extra)
-    ray.init(address="local", num_cpus=workers, include_dashboard=False, log_to_driver=False,
-             _temp_dir=str(tmp / "ray"))
-    try:
-        rep = run_build(cfg, tty=False)
-    finally:
-        ray.shutdown()
+    rep = embedded_build(cfg, workers, tmp)
     d = rep.to_dict()
     n = rep.ok + rep.failed
     s = rep.seconds
@@ -246,7 +223,8 @@ def main(argv=None) -> int:
                           "ratio": ratios, "quality": quality, "baseline": args.baseline, "device": args.device},
                          indent=2))
         return 0
-    print(f"dataset build benchmark: {args.config}, {results[0]['samples']} samples per build, device {args.device}")
+    print(f"dataset build benchmark: {args.config}, {results[0]['samples']} samples per build, device {args.device}; "
+          "samples/min and wall s by the wall clock, drape .. writes as shares of the workers' wall time")
     print(f"{'revision':>12} {'workers':>7} {'round':>5} {'samples/min':>12} {'wall s':>8} {'ok':>4} {'failed':>6} "
           f"{'drape':>7} {'sim start':>9} {'sketch':>7} {'spec':>6} {'writes':>7} {'outside sim+render':>19} "
           f"{'task cpu/wall':>13}")

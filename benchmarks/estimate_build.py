@@ -18,8 +18,8 @@ so the build takes
     sum over types of samples_per_type x (drape CPU s + other task CPU s + overhead s) / C
     + one simulator start-up per worker
 
-where "other task CPU" is the task's CPU outside its drape (spec, sketches, store
-writes), "overhead" the measured per-task wall time outside the tasks (Ray
+where "other task CPU" is the task's time outside its drape (spec, sketches, store
+writes; wall seconds, so at most their CPU), "overhead" the measured per-task wall time outside the tasks (Ray
 scheduling, serialisation, the short build's idle tail: an upper bound) and the
 start-up the workers' measured kernel load. Two columns: every task with a whole
 core (CPU seconds, what a dedicated machine gives) and at the CPU share the
@@ -35,7 +35,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import shutil
 import statistics
 import sys
@@ -43,52 +42,36 @@ import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO))  # and the script's folder is on sys.path: baseline.py beside it
 
 
 def short_build(config_path: str, samples: int, workers: int, tmp: Path) -> dict:
     """Build ``samples`` per type of the config into a store under ``tmp``; the
     build report's figures and the store's per-sample stats, by type."""
-    import numpy as np
-    import ray
-    import zarr
-
-    from garment_ops.dataset import store as S
+    from baseline import embedded_build, stored_samples
     from garment_ops.dataset.config import load_config
-    from workflows.build_dataset import run_build
 
     full = load_config(config_path)
     cfg = load_config(config_path, store=str(tmp / "estimate.zarr"), mlflow_uri="off", samples_per_type=samples,
                       workers=workers)
-    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-    ray.init(address="local", num_cpus=workers, include_dashboard=False, log_to_driver=False,
-             _temp_dir=str(tmp / "ray"))
-    try:
-        rep = run_build(cfg, tty=False)
-    finally:
-        ray.shutdown()
-    root = zarr.open_group(rep.store, mode="r")
-    types = {}
-    for t in cfg.garment_types:
-        g = root[t]
-        names = list(g.attrs["stats_names"])
-        status, stats = np.asarray(g["status"][:]), np.asarray(g["stats"][:], np.float64)
-        done = np.flatnonzero(status != S.PENDING)
-        col = {n: stats[done, names.index(n)] for n in ("drape_cpu_seconds", "drape_seconds", "compile_seconds")}
-        types[t] = {"n": int(len(done)), "ok": int((status[done] == S.OK).sum()),
-                    "drape_cpu_s": col["drape_cpu_seconds"].tolist(), "drape_wall_s": col["drape_seconds"].tolist(),
-                    "compile_s": col["compile_seconds"].tolist()}
+    rep = embedded_build(cfg, workers, tmp)
+    rows = stored_samples(rep.store)
+    types = {t: {"n": len(rows.get(t, [])), "ok": sum(r["ok"] for r in rows.get(t, [])),
+                 **{k: [r[k] for r in rows.get(t, [])] for k in ("drape_cpu_s", "drape_wall_s", "compile_s")}}
+             for t in cfg.garment_types}
     s = rep.seconds
     return {"config": full.to_dict(), "samples": samples, "workers": workers, "wall_s": rep.wall_s,
             "tasks": rep.ok + rep.failed, "task_wall_s": s.get("task", 0.0), "task_cpu_s": s.get("cpu", 0.0),
             "drape_cpu_s": s.get("drape_cpu", 0.0), "startup_s": s.get("compile", 0.0) + s.get("worker_start", 0.0),
-            "types": types}
+            "other_s": s.get("spec", 0.0) + s.get("sketch", 0.0) + s.get("write", 0.0), "types": types}
 
 
 def estimate(m: dict, cores: list[int]) -> dict:
     """Per-type rates and the full config's hours on each core count (see the module docstring)."""
     n_tasks = max(m["tasks"], 1)
-    other_cpu = max(0.0, m["task_cpu_s"] - m["drape_cpu_s"]) / n_tasks
+    # the tasks' spec, sketch and write seconds (wall: at most their CPU on a busy machine); not "task CPU minus
+    # drape CPU", which holds each worker's one-off kernel load, counted apart as the start-up
+    other_cpu = m["other_s"] / n_tasks
     overhead = max(0.0, m["workers"] * m["wall_s"] - m["task_wall_s"]) / n_tasks
     startup = m["startup_s"] / max(1, m["workers"])
     share = m["task_cpu_s"] / m["task_wall_s"] if m["task_wall_s"] > 0 else 1.0
@@ -124,9 +107,9 @@ def print_estimate(path: str, m: dict, e: dict) -> None:
     for t, r in e["types"].items():
         print(f"{t:8s} {r['n']:>3d} {r['ok_rate']:>5.0%} {r['mean_drape_cpu_s']:>11.1f} {r['median_drape_cpu_s']:>7.1f} "
               f"{r['max_drape_cpu_s']:>7.1f} {r['drapes_per_cpu_s']:>12.3f} {r['task_s']:>7.1f}")
-    print(f"per task besides its drape: {e['other_task_cpu_s']:.2f} CPU s (spec, sketches, writes) + "
+    print(f"per task besides its drape: {e['other_task_cpu_s']:.2f} s (spec, sketches, writes; wall) + "
           f"{e['overhead_s']:.2f} s outside the tasks (Ray, idle tail); one start-up per worker "
-          f"{e['startup_s']:.1f} s; the whole config {e['core_hours']:.1f} core-hours")
+          f"{e['startup_s']:.1f} s; the whole config {e['core_hours']:.2f} core-hours")
     print(f"{'cores':>6s} {'hours, a core per task':>23s} {'hours at this cpu/wall':>23s}")
     for cores, h in e["hours"].items():
         print(f"{cores:>6d} {h['cpu_bound_h']:>23.2f} {h['at_this_share_h']:>23.2f}")

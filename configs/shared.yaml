@@ -5,14 +5,14 @@
 # real build of this config, extrapolated: one drape task per core, tasks scale per core,
 # time = samples x (drape CPU + other task CPU + per-task overhead) / cores + start-up):
 # measured 2026-12-21 on main's drape code (cf350ee + the device option), 3 samples per type,
-# 2 workers, the machine shared with other sessions (the tasks got 47 % of a core):
-#   drape CPU s per sample (mean of 3): shirt 6.5, skirt 6.1, kimono 4.8 (9 of 9 ok);
-#   besides the drape 1.1 CPU s (spec, 3 sketches, writes) + 0.5 s outside the tasks; 12.3 core-hours
-#   cores   hours, a whole core per task   hours at that run's 47 % of a core
-#       2   6.2                            12.7
-#      16   0.77                           1.6
-#      64   0.19                           0.40
-# So on today's code it misses both goals (3 h on 2 cores, 30 min on 16): it needs drapes ~2.1x
+# 2 workers, the machine shared with other sessions (load ~4.5 on 2 cores: the tasks got 46 % of a core):
+#   drape CPU s per sample (mean of 3): shirt 6.5, skirt 5.8, kimono 4.9 (9 of 9 ok);
+#   besides the drape 0.3 s (spec, 3 sketches, writes) + 0.5 s outside the tasks; 10.8 core-hours
+#   cores   hours, a whole core per task   hours at that run's 46 % of a core
+#       2   5.4                            11.2
+#      16   0.68                           1.4
+#      64   0.17                           0.35
+# So on today's code it misses both goals (3 h on 2 cores, 30 min on 16): it needs drapes ~1.8x
 # cheaper in CPU (the rest of issue 20: replayed frames, collision gating, batches). CPU seconds
 # measured on a contended machine run high (two simulations per 2 cores cost ~16 % more each, and
 # other sessions ran too): on a quiet machine the first column is an upper estimate. Re-run the
