@@ -30,7 +30,8 @@ import numpy as np
 from garment_ops.errors import MeshError
 
 from . import quality as _quality
-from .builder import build_model
+from .builder import build_model, separate_coincident
+from .contacts import BodyContacts
 from .collision import _body_arrays, _collision_mesh
 from .placement import place, push_outside
 from .sewing import sew, support_vertices, weld_all, weld_output
@@ -38,6 +39,8 @@ from .result import DrapeResult, Quality, Tolerances
 from .settings import WALL_FACTOR, WALL_SLACK_S, DrapeSettings
 from .settle import SettleRule, _BroadPhasePerFrame, _soft_material, equilibrium_trace, quiet_warp, soft_stretch
 from .stiffness import style3d_stiffness
+from .material_switch import set_material
+from .tangle import GatedUntangling
 
 
 class Draper:
@@ -111,15 +114,21 @@ class Draper:
         return verts, faces, cv, cf, sewn
 
     @staticmethod
-    def _springs(model, sewn, s: DrapeSettings, dt: float, x0: np.ndarray):
-        """Warp arrays (pairs, rest, ke, kd) of the sewing springs, or None."""
-        import warp as wp
-
+    def _spring_pairs(sewn):
+        """(k, 2) simulation-vertex pairs of the sewing springs, or None when there are none."""
         if len(sewn.spring_pairs) == 0:
             return None
         pairs = sewn.weld[sewn.spring_pairs]
         pairs = pairs[pairs[:, 0] != pairs[:, 1]]
-        if len(pairs) == 0:
+        return pairs if len(pairs) else None
+
+    @staticmethod
+    def _springs(model, sewn, s: DrapeSettings, dt: float, x0: np.ndarray):
+        """Warp arrays (pairs, rest, ke, kd) of the sewing springs, or None."""
+        import warp as wp
+
+        pairs = Draper._spring_pairs(sewn)
+        if pairs is None:
             return None
         mass = model.particle_mass.numpy().astype(np.float64)
         m = np.minimum(mass[pairs[:, 0]], mass[pairs[:, 1]])
@@ -135,9 +144,8 @@ class Draper:
         )
 
     def _build(self, sewn, x0, cv, cf, material, s: DrapeSettings):
-        """Model, solver, collision pipeline, contacts, two fresh states and the
-        control of one phase."""
-        import newton
+        """Model, solver, body contacts (:class:`~garment_ops.drape.contacts.BodyContacts`),
+        their contacts, two fresh states and the control of one topology."""
         from newton.solvers import SolverStyle3D
 
         model = build_model(
@@ -150,8 +158,8 @@ class Draper:
         if not s.self_collision:
             solver.collision.stiff_vf = solver.collision.stiff_ee = solver.collision.stiff_ef = 0.0
         else:
-            solver.collision = _BroadPhasePerFrame(solver.collision)
-        pipe = newton.CollisionPipeline(model, soft_contact_gap=s.contact_gap_m)
+            solver.collision = GatedUntangling(solver.collision, model)
+        pipe = BodyContacts(model, s.contact_gap_m)
         return model, solver, pipe, pipe.contacts(), [model.state(), model.state()], model.control()
 
     def _attempt(self, sample, body, s: DrapeSettings, verts, faces, cv, cf, sewn) -> DrapeResult:
@@ -179,11 +187,31 @@ class Draper:
                                seconds=time.perf_counter() - t0, cpu_seconds=time.process_time() - c0,
                                settings=dataclasses.asdict(s), message=str(exc))
 
-        try:
-            model, solver, pipe, contacts, state, control = self._build(sewn, x0, cv, cf, sample.material, s)
-        except (ValueError, RuntimeError, IndexError) as exc:
-            return fail_build(exc)
-        springs = self._springs(model, sewn, s, dt, x0)
+        def build(mesh, x, material):
+            """A new model of ``mesh`` at ``x`` with ``material``: None, or the failed result."""
+            nonlocal model, solver, pipe, contacts, state, control
+            try:
+                model, solver, pipe, contacts, state, control = self._build(mesh, x, cv, cf, material, s)
+            except (ValueError, RuntimeError, IndexError) as exc:
+                return fail_build(exc)
+            return None
+
+        # a model is built when a phase first needs one (once per topology: the
+        # phases change its material in place); until then the cloth is at ``pending``
+        model = solver = pipe = contacts = state = control = None
+        pending = x0
+        springs = None
+        if self._spring_pairs(sewn) is not None:
+            failed = build(sewn, x0, sample.material)
+            if failed is not None:
+                return failed
+            springs = self._springs(model, sewn, s, dt, x0)
+
+        def positions():
+            """Where the cloth is now, (n, 3) metres (as a model built there would hold it)."""
+            if model is None:
+                return separate_coincident(sewn, pending).astype(np.float32).astype(np.float64)
+            return state[0].particle_q.numpy().astype(np.float64)
         held = None  # (ids, positions): vertices put back after every step (soft phase)
         frames = 0
         exploded = timed_out = False
@@ -246,19 +274,17 @@ class Draper:
                 xw = np.zeros((welded.n_sim, 3))
                 np.add.at(xw, welded.weld, q[sewn.weld])
                 xw /= np.bincount(welded.weld, minlength=welded.n_sim)[:, None]
-                try:
-                    model, solver, pipe, contacts, state, control = self._build(welded, xw, cv, cf, sample.material, s)
-                except (ValueError, RuntimeError, IndexError) as exc:
-                    return fail_build(exc)
-                sewn = welded
+                sewn = welded  # a new topology: built by the next phase
+                model, pending = None, xw
                 springs = None
 
         def rebuild(material):
-            """Go on from where the cloth is with ``material``: None, or the failed result."""
-            nonlocal model, solver, pipe, contacts, state, control
-            x = state[0].particle_q.numpy().astype(np.float64)
+            """Go on from where the cloth is, at rest, with ``material`` (in place,
+            :func:`~garment_ops.drape.material_switch.set_material`): None, or the failed result."""
+            if model is None:
+                return build(sewn, positions(), material)
             try:
-                model, solver, pipe, contacts, state, control = self._build(sewn, x, cv, cf, material, s)
+                set_material(model, solver, style3d_stiffness(material), state)
             except (ValueError, RuntimeError, IndexError) as exc:
                 return fail_build(exc)
             return None
@@ -266,7 +292,7 @@ class Draper:
         # phase 2: fall as soft cloth hanging from its supports (see DrapeSettings.drape_stretch, drape_strain)
         soft = None
         if s.drape_frames > 0 and not exploded and not timed_out:
-            x_now = state[0].particle_q.numpy().astype(np.float64)
+            x_now = positions()
             pins = np.flatnonzero(support_vertices(sample, sewn))
             soft = _soft_material(sample.material, soft_stretch(s, x_now, pins))
         if soft is not None:
@@ -290,7 +316,7 @@ class Draper:
         # phase 2b: relax, free, at an intermediate stiffness (see DrapeSettings.relax_stretch)
         relax = _soft_material(sample.material, s.relax_stretch)
         if relax is not None and s.relax_frames > 0 and not exploded and not timed_out:
-            x_now = state[0].particle_q.numpy().astype(np.float64)
+            x_now = positions()
             failed = rebuild(relax)
             if failed is not None:
                 return failed
@@ -301,6 +327,10 @@ class Draper:
                     return failed
 
         # phase 3: settle with the real material until static (low speed and the shape stopped changing)
+        if model is None:
+            failed = rebuild(sample.material)
+            if failed is not None:
+                return failed
         static = SettleRule(s, state[0].particle_q.numpy().astype(np.float64))
         if not exploded and not timed_out:
             run(s.max_frames, static)
@@ -310,6 +340,8 @@ class Draper:
         trace = []
         t_check = time.perf_counter()
         if s.equilibrium_frames > 0 and not exploded and not timed_out:
+            if isinstance(solver.collision, GatedUntangling):
+                solver.collision.restart()
             trace = equilibrium_trace(solver, pipe, contacts, control, state, q, s)
         check_s = time.perf_counter() - t_check
         motion = static.motion
