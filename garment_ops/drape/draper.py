@@ -157,8 +157,10 @@ class Draper:
             solver = SolverStyle3D(model, config=SolverStyle3D.Config(iterations=s.iterations, linear_iterations=s.linear_iterations))
         if not s.self_collision:
             solver.collision.stiff_vf = solver.collision.stiff_ee = solver.collision.stiff_ef = 0.0
+        elif s.untangle_check_frames > 0:
+            solver.collision = GatedUntangling(solver.collision, model, s.untangle_check_frames)
         else:
-            solver.collision = GatedUntangling(solver.collision, model)
+            solver.collision = _BroadPhasePerFrame(solver.collision)
         pipe = BodyContacts(model, s.contact_gap_m)
         return model, solver, pipe, pipe.contacts(), [model.state(), model.state()], model.control()
 

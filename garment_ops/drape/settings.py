@@ -69,6 +69,12 @@ class DrapeSettings:
     bodice start tangled without it, and flared skirts falling as soft cloth
     fold onto themselves (3 of 8 random skirts failed self_intersection
     without it). Costs ~40 % of a step with its broad phase once per frame."""
+    untangle_check_frames: int = 4
+    """Edge-face untangling (the self-collision part that pulls apart cloth
+    passing through itself) runs only while a tangle test finds crossings
+    (:mod:`~garment_ops.drape.tangle`): the test runs at the start of every
+    phase, every frame while tangled, and every this many frames otherwise.
+    0: untangling in every step, ungated (the behaviour before issue 20)."""
     sew_stiffness: float = 0.25
     """Sewing springs: stiffness as a fraction of the explicit limit m / dt^2 of the lighter copy."""
     sew_damping: float = 0.5
@@ -184,6 +190,7 @@ SETTING_RANGES: dict = {
     "particle_radius_m": ("float", 0.0, 0.1, True),
     "collide_every_step": ("bool", None, None, False),
     "self_collision": ("bool", None, None, False),
+    "untangle_check_frames": ("int", 0, 1_000_000, False),
     "sew_stiffness": ("float", 0.0, 10.0, True),
     "sew_damping": ("float", 0.0, 10.0, False),
     "sew_speed": ("float", 0.0, 100.0, True),

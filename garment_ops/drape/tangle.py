@@ -12,8 +12,10 @@ two ends on opposite sides of a triangle's plane, the crossing point inside the
 triangle by more than :data:`INSIDE_MARGIN` of barycentric weight, the two not
 sharing a vertex), with a BVH query of its own (``wp.Mesh`` over the cloth).
 :class:`GatedUntangling` runs that test at the start of every phase
-(:meth:`GatedUntangling.restart`) and then every :data:`CHECK_EVERY_FRAMES`
-frames, and every frame while the cloth is tangled; untangling is on for a
+(:meth:`GatedUntangling.restart`) and then every
+:attr:`~garment_ops.drape.settings.DrapeSettings.untangle_check_frames` frames
+(the test costs about one untangling launch, a default frame has 3 x 5 of
+them), and every frame while the cloth is tangled; untangling is on for a
 frame exactly when the last test found a crossing.
 
 Warp is imported by the functions; importing this module imports only numpy
@@ -23,10 +25,6 @@ and :mod:`~garment_ops.drape.settle`.
 from __future__ import annotations
 
 from .settle import _BroadPhasePerFrame
-
-CHECK_EVERY_FRAMES = 4
-"""Frames between two tangle tests while the cloth is untangled (the test costs
-about one untangling launch; a frame has 3 x 5 of them by default)."""
 
 INSIDE_MARGIN = 1.0e-2
 """Barycentric weight by which a crossing point must lie inside a triangle to
@@ -143,7 +141,7 @@ class GatedUntangling(_BroadPhasePerFrame):
     counters ``tests``, ``frames``, ``frames_untangling`` and ``last_crossings``
     say what it did."""
 
-    def __init__(self, inner, model, every: int = CHECK_EVERY_FRAMES):
+    def __init__(self, inner, model, every: int):
         super().__init__(inner)
         self.stiff_ef_on = float(inner.stiff_ef)
         self.test = TangleTest(model)
