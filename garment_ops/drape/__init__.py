@@ -25,11 +25,15 @@ The method (builder -> model -> states -> solver):
    seeds folds; anything still inside the collision body is pushed 6 mm out.
 3. **Build** (:func:`builder.build_model`): ``style3d.add_cloth_mesh`` with the
    material's stiffness (:mod:`.stiffness`), the body's collision proxy as a
-   static mesh shape, soft contacts.
+   static mesh shape, soft contacts. One model per drape (per topology: a
+   spring-sewn garment gets a second after welding); the phases below change
+   its material in place (:mod:`.material_switch`).
 4. **Fall soft, then settle** (:class:`Draper`): 60 frames/s, 5 solver steps
    per frame (300 Hz), 3 non-linear and 5 PCG iterations; body collision
-   detection before every step; cloth self-collision (its broad phase once per
-   frame). First 60 frames (1 s) with stretch and shear scaled down to
+   detection before every step (one particle-vs-body-mesh kernel,
+   :mod:`.contacts`); cloth self-collision (its broad phase once per frame,
+   edge-face untangling only while a tangle test finds the cloth passing
+   through itself, :mod:`.tangle`). First 60 frames (1 s) with stretch and shear scaled down to
    rho g L / 0.02 (34-57 N/m on default garments, L the farthest a vertex hangs
    from a support, so the cloth hangs about 2 % long) while the vertices the
    garment hangs from (a skirt's waistband, the shoulder seams) are held (put

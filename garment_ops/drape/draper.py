@@ -31,15 +31,15 @@ from garment_ops.errors import MeshError
 
 from . import quality as _quality
 from .builder import build_model, separate_coincident
-from .contacts import BodyContacts
 from .collision import _body_arrays, _collision_mesh
+from .contacts import BodyContacts
+from .material_switch import set_material
 from .placement import place, push_outside
 from .sewing import sew, support_vertices, weld_all, weld_output
 from .result import DrapeResult, Quality, Tolerances
 from .settings import WALL_FACTOR, WALL_SLACK_S, DrapeSettings
 from .settle import SettleRule, _BroadPhasePerFrame, _soft_material, equilibrium_trace, quiet_warp, soft_stretch
 from .stiffness import style3d_stiffness
-from .material_switch import set_material
 from .tangle import GatedUntangling
 
 
