@@ -119,10 +119,12 @@ def test_a_tight_budget_ends_the_same_way_under_competing_busy_loops():
     many frames as alone (CPU time per frame varies by +-25 % between runs on a
     shared machine, and more under time-slicing, hence the margin). The budget is
     large enough that the frames, not the set-up before them (placement, model
-    build: 1.5-2 s of CPU on a coarse skirt), take most of it: at 2 s a drape got
-    1-6 frames, at 6 s 30-41."""
+    build), take most of it: before issue 20's collision work (three model builds
+    of 1.5-2 s of CPU in all) a 2 s budget got 1-6 frames and 6 s 30-41; with one
+    build and gated untangling a 6 s coarse skirt finishes (155 frames) and 2 s
+    gets 82 frames alone, 66 beside the busy loops."""
     core = sorted(os.sched_getaffinity(0))[-1]
-    budget = 6.0
+    budget = 2.0
     quiet = _drape_child(budget, core)
     loaded = _drape_child(budget, core, busy_loops=3)
     assert loaded["cpu_share"] < 0.5, loaded  # the busy loops really took most of the core
