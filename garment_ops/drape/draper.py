@@ -172,6 +172,7 @@ class Draper:
         import warp as wp
 
         from .kernels import hold_kernel, seam_spring_kernel
+        from .replay import Replay
 
         t0 = time.perf_counter()
         c0 = time.process_time()  # the budget counts this process's CPU time, not the wall clock
@@ -222,29 +223,34 @@ class Draper:
         exploded = timed_out = False
         seam_gap = 0.0
 
+        def one_step(s0, s1, first):
+            """One solver step's Warp work (replay.py records and replays it: no host reads here)."""
+            if first and isinstance(solver.collision, _BroadPhasePerFrame):
+                solver.collision.stale = True
+            if first or s.collide_every_step:
+                pipe.collide(s0, contacts)
+            s0.clear_forces()
+            if springs is not None:
+                wp.launch(seam_spring_kernel, dim=springs[0].shape[0],
+                          inputs=[s0.particle_q, s0.particle_qd, *springs], outputs=[s0.particle_f], device=s.device)
+            solver.step(s0, s1, control, contacts, dt)
+            s0, s1 = s1, s0
+            if held is not None:
+                wp.launch(hold_kernel, dim=held[0].shape[0], inputs=[held[0], held[1]],
+                          outputs=[s0.particle_q, s0.particle_qd], device=s.device)
+            return s0, s1
+
         def run(n_frames, stop):
             """Step up to n_frames frames; stop(frame, q, qd) -> True ends early."""
             nonlocal frames, exploded, timed_out
             s0, s1 = state
+            replay = Replay(solver, enabled=s.replay)
             for _ in range(n_frames):
-                if isinstance(solver.collision, _BroadPhasePerFrame):
-                    solver.collision.stale = True
-                pipe.collide(s0, contacts)
-                if springs is not None:
+                if springs is not None:  # the springs' rest lengths: a persistent buffer, updated in place
                     rest = np.maximum(0.0, springs_gap0 - s.sew_speed * frames / s.fps)
                     springs[1].assign(rest.astype(np.float32))
                 for sub in range(s.substeps):
-                    if sub and s.collide_every_step:
-                        pipe.collide(s0, contacts)
-                    s0.clear_forces()
-                    if springs is not None:
-                        wp.launch(seam_spring_kernel, dim=springs[0].shape[0],
-                                  inputs=[s0.particle_q, s0.particle_qd, *springs], outputs=[s0.particle_f], device=s.device)
-                    solver.step(s0, s1, control, contacts, dt)
-                    s0, s1 = s1, s0
-                    if held is not None:
-                        wp.launch(hold_kernel, dim=held[0].shape[0], inputs=[held[0], held[1]],
-                                  outputs=[s0.particle_q, s0.particle_qd], device=s.device)
+                    s0, s1 = replay.run(one_step, s0, s1, sub == 0)
                 frames += 1
                 q = s0.particle_q.numpy().astype(np.float64)
                 if not np.all(np.isfinite(q)) or np.ptp(q, axis=0).max() > tol.explode_extent_m:
@@ -255,6 +261,7 @@ class Draper:
                     break
                 if stop(q, s0):
                     break
+            replay.close()
             state[0], state[1] = s0, s1
 
         # phase 1: seams that do not meet in the layout close on sewing springs

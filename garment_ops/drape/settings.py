@@ -151,6 +151,11 @@ class DrapeSettings:
     build config's or ``garment drape``'s cpu | cuda | auto, see
     :func:`~garment_ops.drape.device.resolve_device`). Every model, array and
     launch of the drape is put on it."""
+    replay: bool = True
+    """Record each phase's solver steps once and replay them for the rest of the
+    phase and in the equilibrium check (:mod:`~garment_ops.drape.replay`): the
+    same drape bit for bit, without the per-launch Python cost of the ~610 Warp
+    launches of a frame. False: every step launched from Python."""
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -210,6 +215,7 @@ SETTING_RANGES: dict = {
     "relax_frames": ("int", 0, 1_000_000, False),
     "equilibrium_frames": ("int", 0, 1_000_000, False),
     "device": ("choice", ("cpu", "cuda"), None, False),
+    "replay": ("bool", None, None, False),
 }
 """Type and range of every :class:`DrapeSettings` field (a build config's ``drape``
 overrides are checked against it; a test keeps it complete)."""

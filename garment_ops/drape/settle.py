@@ -61,40 +61,52 @@ class SettleRule:
 
 
 def step_frame(solver, pipe, contacts, control, s0, s1, dt: float, substeps: int, collide_every_step: bool,
-               after_step=None):
+               after_step=None, replay=None):
     """One frame of ``substeps`` solver steps of ``dt`` seconds from state ``s0``
     (body collision before the first or every step, the self-collision broad phase
-    once); ``after_step(state)`` runs after each step. Returns the (current, spare) states."""
-    if isinstance(solver.collision, _BroadPhasePerFrame):
-        solver.collision.stale = True
-    for j in range(substeps):
-        if j == 0 or collide_every_step:
+    once); ``after_step(state)`` runs after each step (Warp work only when
+    ``replay``, a :class:`~garment_ops.drape.replay.Replay` of this solver, records
+    and replays the steps). Returns the (current, spare) states."""
+
+    def one_step(s0, s1, first):
+        if first and isinstance(solver.collision, _BroadPhasePerFrame):
+            solver.collision.stale = True
+        if first or collide_every_step:
             pipe.collide(s0, contacts)
         s0.clear_forces()
         solver.step(s0, s1, control, contacts, dt)
         s0, s1 = s1, s0
         if after_step is not None:
             after_step(s0)
+        return s0, s1
+
+    for j in range(substeps):
+        s0, s1 = one_step(s0, s1, j == 0) if replay is None else replay.run(one_step, s0, s1, j == 0)
     return s0, s1
 
 
 def equilibrium_trace(solver, pipe, contacts, control, state: list, q: np.ndarray, s: DrapeSettings) -> list:
     """The equilibrium check: the end state ``state`` (the [current, spare] states,
     advanced in place) continued ``s.equilibrium_frames`` frames with the same
-    model at ``1 / EQUILIBRIUM_STEP_DIVISOR`` of the time step. Returns one row
+    model at ``1 / EQUILIBRIUM_STEP_DIVISOR`` of the time step (its steps
+    replayed when ``s.replay``, :mod:`~garment_ops.drape.replay`). Returns one row
     per frame, [seconds, mean, p95, max displacement from ``q`` (n, 3) metres];
     a non-finite frame ends it with a row of inf."""
+    from .replay import Replay
+
     sub = s.substeps * EQUILIBRIUM_STEP_DIVISOR
     h = 1.0 / (s.fps * s.substeps) / EQUILIBRIUM_STEP_DIVISOR
     trace = []
     s0, s1 = state
+    replay = Replay(solver, enabled=s.replay)
     for k in range(s.equilibrium_frames):
-        s0, s1 = step_frame(solver, pipe, contacts, control, s0, s1, h, sub, s.collide_every_step)
+        s0, s1 = step_frame(solver, pipe, contacts, control, s0, s1, h, sub, s.collide_every_step, replay=replay)
         d = np.linalg.norm(s0.particle_q.numpy().astype(np.float64) - q, axis=1)
         if not np.all(np.isfinite(d)):
             trace.append([(k + 1) / s.fps, float("inf"), float("inf"), float("inf")])
             break
         trace.append([(k + 1) / s.fps, float(d.mean()), float(np.percentile(d, 95)), float(d.max())])
+    replay.close()
     state[0], state[1] = s0, s1
     return trace
 
