@@ -37,6 +37,12 @@ Plain stepping, with the same results, where recording is not possible
 Style3D's PCG step methods to put the dot products on; a capture already
 running on the device (Warp does not nest captures).
 
+Warp's CPU capture state is one per process, not per thread: while a step is
+being recorded, a Warp launch on the CPU from another thread would be recorded
+instead of run. Every caller of the Draper drapes in one thread of its own
+process (the CLI, the dataset pipeline, the Ray tasks); a caller that runs
+other Warp work in parallel threads must set ``DrapeSettings.replay`` False.
+
 Like kernels.py this module imports Warp (it defines a kernel); the Draper
 imports it when it drapes.
 """
