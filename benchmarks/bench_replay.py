@@ -117,8 +117,10 @@ def print_table(summary: dict, payload: dict) -> None:
         print(f"{name:16s} {a['cpu_s']:6.2f} {b['cpu_s']:6.2f} {x['cpu_s']:6.2f} {a['wall_s']:6.2f} {b['wall_s']:6.2f} "
               f"{x['wall_s']:6.2f} {a['frame_ms']:7.1f} {b['frame_ms']:7.1f} {x['frame_ms']:6.2f} {b['frames']:6.0f} "
               f"{b['ok']:4.0%} {'yes' if s['identical'] else 'NO':>5s}")
-    print("quality (median, off -> on): " + "; ".join(
-        f"{name}: " + ", ".join(f"{f} {s['off'][f]:.4g}->{s['on'][f]:.4g}" for f in QUALITY) for name, s in summary.items()))
+    print("quality (medians, replay off -> on):")
+    for name, s in summary.items():
+        print(f"  {name:16s} ok {s['off']['ok']:.0%} -> {s['on']['ok']:.0%}; "
+              + ", ".join(f"{f} {s['off'][f]:.4g} -> {s['on'][f]:.4g}" for f in QUALITY))
     print("(x: off / on, above 1 is faster with replay; same: replayed drapes equal stepped ones bit for bit)")
 
 

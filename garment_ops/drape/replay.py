@@ -88,7 +88,7 @@ def capture_supported(device) -> bool:
         if hasattr(wp, "capture_begin") and hasattr(wp, "capture_launch") and not device.is_capturing:
             try:
                 a = wp.full(1, 1.0, dtype=float, device=device)
-                wp.capture_begin(device, force_module_load=False)
+                wp.capture_begin(device)
                 try:
                     a.zero_()
                 finally:
@@ -174,7 +174,7 @@ class Replay:
             wp.capture_launch(hit[0])
             self.replayed += 1
             return hit[1], hit[2]
-        wp.capture_begin(self.device, force_module_load=False)
+        wp.capture_begin(self.device)
         try:
             out = work(s0, s1, *variant)
         finally:
