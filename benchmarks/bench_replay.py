@@ -1,7 +1,7 @@
 """Replayed solver steps against stepped ones: the cost of a drape and of a frame.
 
     python benchmarks/bench_replay.py [--n 1] [--types skirt shirt kimono]
-                                      [--resolutions coarse default] [--json]
+                                      [--resolutions coarse default] [--frames-only] [--json]
 
 One warm Draper drapes each sample (seeded PatternSamples on seeded bodies, as
 bench_drape draws them) with ``DrapeSettings.replay`` off and on, four times
@@ -12,6 +12,11 @@ frame (the simulation steps only: ``Replay.run`` timed, over the drape's frames,
 the equilibrium check's steps included), their ratios off / on (above 1: replay
 is faster), whether the two drapes are the same bit for bit, and the quality
 figures (the same when they are). Replay off is the stepping loop of main.
+
+Then, because whole drapes tens of seconds apart meet a shared machine at
+different speeds, the per-frame cost once more on one continuing simulation of
+each garment (placed, real material), stepped and replayed in alternate blocks
+of 4 frames (``--frames-only``: just this part).
 """
 
 from __future__ import annotations
@@ -86,6 +91,57 @@ def bench(types, resolutions, n: int) -> dict:
     return {"compile_seconds": compile_s, "n": n, "cells": cells}
 
 
+def frame_ab(types, resolutions, blocks: int = 6, block: int = 4) -> dict:
+    """CPU milliseconds per frame of one continuing simulation (the placed garment,
+    real material), stepped and replayed in alternate blocks of ``block`` frames
+    (``blocks`` of each): both meet the same machine within seconds."""
+    from bench_drape import _scene
+    from garment_ops.drape import Draper, DrapeSettings
+    from garment_ops.drape.placement import place, push_outside
+    from garment_ops.drape.replay import Replay
+    from garment_ops.drape.settle import step_frame
+
+    s = DrapeSettings()
+    draper = Draper()
+    draper.warm_up()
+    dt = 1.0 / (s.fps * s.substeps)
+    out = {}
+    for res in resolutions:
+        for gt in types:
+            sample, body = _scene(gt, 0, res)
+            verts, faces, cv, cf, sewn = draper._prepare(sample, body)
+            x0, _ = place(sample, sewn, verts, gap=s.gap_m)
+            x0 = push_outside(x0, cv, cf, s.placement_clearance_m, device=s.device)
+            _, solver, pipe, contacts, state, control = draper._build(sewn, x0, cv, cf, sample.material, s)
+            replay = Replay(solver)
+            kernel_dot_methods = {}
+            s0, s1 = state
+            ms = {False: [], True: []}
+            for k in range(2 * blocks + 1):
+                on = k % 2 == 1  # block 0 warms up (records nothing), then off, on, off, ...
+                ls = solver.linear_solver  # stepped: Newton's own native dot products, as main steps
+                for name in ("step3_update_rTz", "step6_update_pTAp"):
+                    if on:
+                        setattr(ls, name, kernel_dot_methods[name])
+                    elif name in vars(ls):
+                        kernel_dot_methods[name] = vars(ls).pop(name)
+                c = time.process_time()
+                for _ in range(block):
+                    s0, s1 = step_frame(solver, pipe, contacts, control, s0, s1, dt, s.substeps, s.collide_every_step,
+                                        replay=replay if on else None)
+                    s0.particle_q.numpy()
+                if k:
+                    ms[on].append(1000 * (time.process_time() - c) / block)
+            replay.close()
+            med = {on: statistics.median(v[1:] if on else v) for on, v in ms.items()}  # on: the first block records
+            out[f"{res}/{gt}"] = {"off_ms": med[False], "on_ms": med[True], "x": med[False] / med[True],
+                                  "blocks_off_ms": ms[False], "blocks_on_ms": ms[True]}
+            print(f"  frames {res:7s} {gt:6s}: off {med[False]:6.1f} ms, on {med[True]:6.1f} ms per frame "
+                  f"(blocks of {block}: off {[round(v) for v in ms[False]]}, on {[round(v) for v in ms[True]]})",
+                  file=sys.stderr, flush=True)
+    return out
+
+
 def _med(rows, key):
     return statistics.median(r[key] for r in rows)
 
@@ -107,6 +163,16 @@ def summarise(payload: dict) -> dict:
 
 
 def print_table(summary: dict, payload: dict) -> None:
+    if summary:
+        _print_drapes(summary, payload)
+    if payload.get("frames"):
+        print("one simulation, stepped and replayed in alternate blocks of frames (CPU ms per frame, medians; "
+              "the first replayed block, which records, left out):")
+        for name, f in payload["frames"].items():
+            print(f"  {name:16s} off {f['off_ms']:7.1f}  on {f['on_ms']:7.1f}  x {f['x']:5.2f}")
+
+
+def _print_drapes(summary: dict, payload: dict) -> None:
     print(f"replay benchmark: {payload['n']} sample(s) per cell, each draped 2x replay off and 2x on, interleaved; "
           f"medians; kernel compile/load {payload['compile_seconds']:.1f} s excluded")
     print(f"{'cell':16s} {'cpu s/drape':>20s} {'wall s/drape':>20s} {'step cpu ms/frame':>22s} {'frames':>6s} "
@@ -129,9 +195,12 @@ def main(argv=None) -> int:
     ap.add_argument("--n", type=int, default=1, help="samples per type and resolution")
     ap.add_argument("--types", nargs="+", default=["skirt", "shirt", "kimono"])
     ap.add_argument("--resolutions", nargs="+", choices=("coarse", "default"), default=["coarse", "default"])
+    ap.add_argument("--frames-only", action="store_true",
+                    help="only the alternating blocks of frames of one simulation (no whole drapes)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    payload = bench(args.types, args.resolutions, args.n)
+    payload = {"compile_seconds": 0.0, "n": 0, "cells": {}} if args.frames_only else bench(args.types, args.resolutions, args.n)
+    payload["frames"] = frame_ab(args.types, args.resolutions)
     summary = summarise(payload)
     if args.json:
         print(json.dumps({"summary": summary, **payload}, indent=2, default=str))
