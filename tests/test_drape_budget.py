@@ -122,9 +122,12 @@ def test_a_tight_budget_ends_the_same_way_under_competing_busy_loops():
     build), take most of it: before issue 20's collision work (three model builds
     of 1.5-2 s of CPU in all) a 2 s budget got 1-6 frames and 6 s 30-41; with one
     build and gated untangling a 6 s coarse skirt finishes (155 frames) and 2 s
-    gets 82 frames alone, 66 beside the busy loops."""
+    gets 82 frames alone, 66 beside the busy loops; with replayed steps
+    (garment_ops/drape/replay.py) the whole drape takes ~2.3-2.6 s and 2 s got 132
+    frames, too near the end, so 1.5 s (80 alone, 132 beside the loops on a
+    machine whose speed moved meanwhile)."""
     core = sorted(os.sched_getaffinity(0))[-1]
-    budget = 2.0
+    budget = 1.5
     quiet = _drape_child(budget, core)
     loaded = _drape_child(budget, core, busy_loops=3)
     assert loaded["cpu_share"] < 0.5, loaded  # the busy loops really took most of the core

@@ -1,7 +1,8 @@
 """Recorded and replayed solver steps (garment_ops/drape/replay.py) give the drape
 that stepping gives, bit for bit: a real coarse garment through every default
-phase (soft fall with held supports, settle, equilibrium check), and sewing
-springs whose rest lengths change every frame in a persistent buffer. A spy on
+phase (soft fall with held supports, settle, equilibrium check) with gated
+edge-face untangling switching on and off, and sewing springs whose rest
+lengths change every frame in a persistent buffer. A spy on
 Replay.run counts what was recorded and replayed, so a replay that silently fell
 back to stepping fails the test instead of passing it."""
 
@@ -35,12 +36,14 @@ def draper():
 @pytest.fixture
 def counts(monkeypatch):
     """Replay.run calls, by what they did: recorded, replayed, or stepped plainly."""
-    seen = {"recorded": 0, "replayed": 0, "stepped": 0}
+    seen = {"recorded": 0, "replayed": 0, "stepped": 0, "variants": set()}
     run = replay_mod.Replay.run
 
     def counting(self, work, s0, s1, *variant):
         r0, p0 = self.recorded, self.replayed
         out = run(self, work, s0, s1, *variant)
+        if self.recorded > r0:
+            seen["variants"].add(variant)
         seen["recorded"] += self.recorded - r0
         seen["replayed"] += self.replayed - p0
         seen["stepped"] += not self.active
@@ -65,20 +68,22 @@ def _both(draper, sample, body, settings, counts):
     """The drape stepped, then replayed; the counts of each."""
     out = []
     for on in (False, True):
-        for k in counts:
-            counts[k] = 0
+        counts.update(recorded=0, replayed=0, stepped=0, variants=set())
         r = draper.drape(sample, body, settings=dataclasses.replace(settings, replay=on), retry=False)
         out.append((r, dict(counts)))
     return out
 
 
 def test_replayed_drape_equals_stepped(draper, counts):
+    """A coarse shirt (seed 0): its tangle test turns edge-face untangling on for
+    two frames, so steps with and without it are recorded and replayed."""
     body = make_body(sample_betas(np.random.default_rng(1000)))
-    sample = random_sample("skirt", seed=0, measurements=measure(body), resolution="coarse")
+    sample = random_sample("shirt", seed=0, measurements=measure(body), resolution="coarse")
     (a, ca), (b, cb) = _both(draper, sample, body, DrapeSettings(), counts)
     assert ca["recorded"] == ca["replayed"] == 0 and ca["stepped"] > 0
-    # 4 recordings a phase with 5 substeps (soft, settle), 3 in the check (20 substeps): the rest replayed
-    assert cb["stepped"] == 0 and 0 < cb["recorded"] <= 12 and cb["replayed"] > 20 * cb["recorded"]
+    # up to 4 recordings a phase and untangling setting with 5 substeps, 3 in the check (20 substeps)
+    assert cb["stepped"] == 0 and 0 < cb["recorded"] <= 24 and cb["replayed"] > 20 * cb["recorded"]
+    assert {v[1] for v in cb["variants"]} == {False, True}, cb["variants"]  # untangling off and on
     assert a.status == b.status == "ok", (a.reason, b.reason)
     assert a.reason == b.reason and a.frames == b.frames > 20
     assert np.array_equal(a.verts, b.verts) and np.array_equal(a.raw_verts, b.raw_verts)

@@ -172,7 +172,7 @@ class Draper:
         import warp as wp
 
         from .kernels import hold_kernel, seam_spring_kernel
-        from .replay import Replay
+        from .replay import Replay, frame_gate
 
         t0 = time.perf_counter()
         c0 = time.process_time()  # the budget counts this process's CPU time, not the wall clock
@@ -223,7 +223,7 @@ class Draper:
         exploded = timed_out = False
         seam_gap = 0.0
 
-        def one_step(s0, s1, first):
+        def one_step(s0, s1, first, _gate=None):
             """One solver step's Warp work (replay.py records and replays it: no host reads here)."""
             if first and isinstance(solver.collision, _BroadPhasePerFrame):
                 solver.collision.stale = True
@@ -249,8 +249,9 @@ class Draper:
                 if springs is not None:  # the springs' rest lengths: a persistent buffer, updated in place
                     rest = np.maximum(0.0, springs_gap0 - s.sew_speed * frames / s.fps)
                     springs[1].assign(rest.astype(np.float32))
+                gate = frame_gate(solver, s0.particle_q)  # host-side decisions: before the recorded steps
                 for sub in range(s.substeps):
-                    s0, s1 = replay.run(one_step, s0, s1, sub == 0)
+                    s0, s1 = replay.run(one_step, s0, s1, sub == 0, gate)
                 frames += 1
                 q = s0.particle_q.numpy().astype(np.float64)
                 if not np.all(np.isfinite(q)) or np.ptp(q, axis=0).max() > tol.explode_extent_m:

@@ -22,7 +22,11 @@ between the steps of a phase is a key of the recording:
 - the states swap every step, so a step from (A, B) and one from (B, A) are two
   recordings, each kept with the pair it ends in. With 5 substeps a phase
   records 4 steps (the first step from either pair, the others from either)
-  and replays every step after them.
+  and replays every step after them;
+- edge-face untangling on or off (:class:`~garment_ops.drape.tangle.GatedUntangling`
+  decides it per frame from a tangle test read back on the host): the caller
+  takes that decision before the frame (:func:`frame_gate`) and passes it in the
+  variant, so each setting has its own recordings.
 
 Style3D's PCG linear solve takes its dot products with a direct native call,
 not a launch, which a CPU capture would not record: on the CPU they are put on
@@ -127,6 +131,17 @@ def kernel_dots(solver) -> bool:
         ls.step6_update_pTAp = step6_update_pTAp
     ls._kernel_dots = True
     return True
+
+
+def frame_gate(solver, particle_q):
+    """Take the host-side decisions of a frame before its steps are recorded or
+    replayed, and return them as part of the recordings' key: the untangling
+    switch of :class:`~garment_ops.drape.tangle.GatedUntangling` (its tangle test
+    reads a count back, which a recorded step cannot; the switch decides which
+    kernels a step launches). None for a solver without such decisions.
+    ``particle_q``: the frame's start positions."""
+    decide = getattr(getattr(solver, "collision", None), "decide", None)
+    return None if decide is None else bool(decide(particle_q))
 
 
 class Replay:

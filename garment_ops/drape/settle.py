@@ -68,7 +68,9 @@ def step_frame(solver, pipe, contacts, control, s0, s1, dt: float, substeps: int
     ``replay``, a :class:`~garment_ops.drape.replay.Replay` of this solver, records
     and replays the steps). Returns the (current, spare) states."""
 
-    def one_step(s0, s1, first):
+    from .replay import frame_gate
+
+    def one_step(s0, s1, first, _gate=None):
         if first and isinstance(solver.collision, _BroadPhasePerFrame):
             solver.collision.stale = True
         if first or collide_every_step:
@@ -80,8 +82,9 @@ def step_frame(solver, pipe, contacts, control, s0, s1, dt: float, substeps: int
             after_step(s0)
         return s0, s1
 
+    gate = frame_gate(solver, s0.particle_q)  # host-side decisions: before the (recorded) steps
     for j in range(substeps):
-        s0, s1 = one_step(s0, s1, j == 0) if replay is None else replay.run(one_step, s0, s1, j == 0)
+        s0, s1 = one_step(s0, s1, j == 0) if replay is None else replay.run(one_step, s0, s1, j == 0, gate)
     return s0, s1
 
 

@@ -149,20 +149,33 @@ class GatedUntangling(_BroadPhasePerFrame):
         self.tests = self.frames = self.frames_untangling = 0
         self.last_crossings = 0
         self._since = self.every  # the first frame tests
+        self._decided = False
 
     def restart(self) -> None:
         """A phase begins (new material, new time step): test on the next frame."""
         self._since = self.every
 
+    def decide(self, particle_q) -> bool:
+        """This frame's untangling decision (the tangle test when due, read back on
+        the host) at the frame's start positions ``particle_q``; True: untangling on.
+        A caller whose steps are recorded and replayed (:mod:`~garment_ops.drape.replay`)
+        takes it before the frame's first step, where a read-back is possible;
+        otherwise :meth:`frame_begin` takes it."""
+        self.frames += 1
+        if self.last_crossings > 0 or self._since >= self.every:
+            self.last_crossings = self.test(particle_q)
+            self.tests += 1
+            self._since = 0
+        self._since += 1
+        on = self.last_crossings > 0
+        self._inner.stiff_ef = self.stiff_ef_on if on else 0.0
+        self.frames_untangling += int(on)
+        self._decided = True
+        return on
+
     def frame_begin(self, particle_q, particle_qd, dt):
         if self.stale:
-            self.frames += 1
-            if self.last_crossings > 0 or self._since >= self.every:
-                self.last_crossings = self.test(particle_q)
-                self.tests += 1
-                self._since = 0
-            self._since += 1
-            on = self.last_crossings > 0
-            self._inner.stiff_ef = self.stiff_ef_on if on else 0.0
-            self.frames_untangling += int(on)
+            if not self._decided:
+                self.decide(particle_q)
+            self._decided = False
         super().frame_begin(particle_q, particle_qd, dt)
