@@ -65,7 +65,7 @@ from garment_ops.body import make_body, measure
 from garment_ops.drape import Draper, DrapeSettings
 from garment_ops.patterns import make_sample
 body = make_body(None)
-sample = make_sample("skirt", measurements=measure(body), resolution="coarse")
+sample = make_sample("skirt", measurements=measure(body), resolution=sys.argv[3])
 d = Draper(); d.warm_up()
 print("ready", flush=True)
 sys.stdin.readline()  # the parent says go once its busy loops (if any) are running
@@ -74,6 +74,11 @@ r = d.drape(sample, body, settings=dataclasses.replace(DrapeSettings(), budget_s
 print(json.dumps({"reason": r.reason, "frames": r.frames,
                   "cpu_share": (time.process_time() - c0) / (time.perf_counter() - w0)}))
 """
+
+
+BUSY_RESOLUTION = "default"
+"""The busy-loop test's skirt: at default resolution a replayed drape still takes ~4-6 s of CPU,
+so a short budget ends it well before it could settle (a coarse one now finishes in ~1.6 s)."""
 
 
 def _drape_child(budget: float, core: int, busy_loops: int = 0) -> dict:
@@ -86,7 +91,8 @@ def _drape_child(budget: float, core: int, busy_loops: int = 0) -> dict:
 
     env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     with tempfile.TemporaryFile("w+") as err:
-        child = subprocess.Popen([sys.executable, "-c", _CHILD, str(budget), str(core)], stdin=subprocess.PIPE,
+        child = subprocess.Popen([sys.executable, "-c", _CHILD, str(budget), str(core), BUSY_RESOLUTION],
+                                 stdin=subprocess.PIPE,
                                  stdout=subprocess.PIPE, stderr=err, text=True, env=env, cwd=REPO)
         busy = []
         try:
@@ -123,9 +129,10 @@ def test_a_tight_budget_ends_the_same_way_under_competing_busy_loops():
     of 1.5-2 s of CPU in all) a 2 s budget got 1-6 frames and 6 s 30-41; with one
     build and gated untangling a 6 s coarse skirt finishes (155 frames) and 2 s
     gets 82 frames alone, 66 beside the busy loops; with replayed steps
-    (garment_ops/drape/replay.py) the whole drape takes ~2.3-2.6 s and 2 s got 132
-    frames, too near the end, so 1.5 s (80 alone, 132 beside the loops on a
-    machine whose speed moved meanwhile)."""
+    (garment_ops/drape/replay.py) a whole coarse drape takes ~1.6-2.6 s, too near any
+    budget that leaves room for frames (the suite saw it fail beside other work), so the
+    skirt is at default resolution (BUSY_RESOLUTION): 1.5 s got 24 frames alone and 30
+    beside the loops, of a drape of ~4-6 s."""
     core = sorted(os.sched_getaffinity(0))[-1]
     budget = 1.5
     quiet = _drape_child(budget, core)
