@@ -1,25 +1,26 @@
 # The next shared dataset (issue 20): 2,000 drapes per type at coarse resolution.
 # Goal: under 3 hours on this 2-core machine, under 30 minutes on 16 cores.
 #
-# Estimate (benchmarks/estimate_build.py configs/shared.yaml --samples 3 --workers 2; a short
+# Estimate (benchmarks/estimate_build.py configs/shared.yaml --samples 4 --workers 2; a short
 # real build of this config, extrapolated: one drape task per core, tasks scale per core,
 # time = samples x (drape CPU + other task CPU + per-task overhead) / cores + start-up):
-# measured 2026-12-21 on main's drape code (cf350ee + the device option), 3 samples per type,
-# 2 workers, the machine shared with other sessions (load ~4.5 on 2 cores: the tasks got 46 % of a core):
-#   drape CPU s per sample (mean of 3): shirt 6.5, skirt 5.8, kimono 4.9 (9 of 9 ok);
-#   besides the drape 0.3 s (spec, 3 sketches, writes) + 0.5 s outside the tasks; 10.8 core-hours
-#   cores   hours, a whole core per task   hours at that run's 46 % of a core
-#       2   5.4                            11.2
-#      16   0.68                           1.4
-#      64   0.17                           0.35
-# So on today's code it misses both goals (3 h on 2 cores, 30 min on 16): it needs drapes ~1.8x
-# cheaper in CPU (the rest of issue 20: replayed frames, collision gating, batches). CPU seconds
-# measured on a contended machine run high (two simulations per 2 cores cost ~16 % more each, and
-# other sessions ran too): on a quiet machine the first column is an upper estimate. Re-run the
-# command above after those land and replace these figures.
+# measured 2026-12-21 19:09 on main with issue 20's replayed steps, gated untangling, one model
+# build per drape and our own body contacts; 4 samples per type, 2 workers, machine quiet (the
+# tasks got 97 % of a core):
+#   drape CPU s per sample (mean of 4): shirt 1.8, skirt 1.8, kimono 1.3 (12 of 12 ok);
+#   besides the drape 0.13 s (spec, 3 sketches, writes) + 0.12 s outside the tasks; 3.13 core-hours
+#   cores   hours, a whole core per task
+#       2   1.56
+#      16   0.20  (12 min)
+#      64   0.05  (3 min)
+# Both goals hold (under 3 h on 2 cores, under 30 min on 16). Before that work (cf350ee, the same
+# command at 3 samples on a machine at load ~4.5) it was 10.8 core-hours: 5.4 h on 2 cores, 41 min
+# on 16. 12 samples is a small sample: the ok rate of 2,000 per type and the retries it costs
+# (time_budget_s 60, retry_gentler) can move the figure; re-run the command with --samples 20
+# before a long build.
 #
-# batch_size (garments per Newton model, issue 20 item 3) is not set: BuildConfig has no
-# such field on this branch; add it here once the batching change is merged.
+# batch_size (garments per Newton model, issue 20 item 3) is not set: batching was built and
+# measured on the branch gbatch but is not merged (see issue 20's note).
 name: shared
 garment_types: [shirt, skirt, kimono]
 samples_per_type: 2000
