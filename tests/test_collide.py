@@ -8,6 +8,7 @@ from __future__ import annotations
 import contextlib
 import io
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -159,3 +160,20 @@ def test_gated_drape_ends_where_an_ungated_one_does(scene):
         assert abs(getattr(qa, k) - getattr(qb, k)) <= 1e-3 + 0.01 * abs(getattr(qb, k)), k
     for k in ("equilibrium_mean_m", "equilibrium_p95_m"):
         assert abs(getattr(qa, k) - getattr(qb, k)) < 2e-4, k  # 0.2 mm against the 5 / 15 mm gate
+
+
+def test_a_shirt_whose_untangling_switches_settles(scene):
+    """small.yaml's shirt #2 comes apart and crosses again while it falls: with untangling
+    switched off the moment a test counted no crossing, it never settled (not_static after
+    300 frames; ungated it settles in 106). Untangling now stays on, tested every frame, for
+    ``untangle_check_frames`` frames after the last crossing, and the drape settles."""
+    from garment_ops.dataset.config import load_config
+    from garment_ops.dataset.pipeline import drape_settings
+    from garment_ops.dataset.specs import make_spec
+
+    draper = scene[0]
+    cfg = load_config(Path(__file__).resolve().parents[1] / "configs" / "small.yaml")
+    spec = make_spec(cfg, "shirt", 2)
+    r = draper.drape(spec.sample, spec.body, settings=drape_settings(cfg), retry=False)
+    assert r.ok, (r.reason, r.frames)
+    assert r.quality.equilibrium_p95_m < 0.015 and r.quality.equilibrium_mean_m < 0.005

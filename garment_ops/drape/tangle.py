@@ -149,6 +149,7 @@ class GatedUntangling(_BroadPhasePerFrame):
         self.tests = self.frames = self.frames_untangling = 0
         self.last_crossings = 0
         self._since = self.every  # the first frame tests
+        self._clean = self.every  # consecutive tests without crossings (none found yet: off)
         self._decided = False
 
     def restart(self) -> None:
@@ -162,12 +163,17 @@ class GatedUntangling(_BroadPhasePerFrame):
         takes it before the frame's first step, where a read-back is possible;
         otherwise :meth:`frame_begin` takes it."""
         self.frames += 1
-        if self.last_crossings > 0 or self._since >= self.every:
+        if self.last_crossings > 0 or self._clean < self.every or self._since >= self.every:
             self.last_crossings = self.test(particle_q)
             self.tests += 1
             self._since = 0
+            self._clean = 0 if self.last_crossings > 0 else self._clean + 1
         self._since += 1
-        on = self.last_crossings > 0
+        # on while tangled and for ``every`` frames after the last crossing (each tested):
+        # switched off the moment the count reached 0, cloth that only just came apart
+        # crossed again and the switching kept a shirt from settling (small.yaml's shirt #2
+        # ended not_static after 300 frames; it settles in 106 ungated)
+        on = self.last_crossings > 0 or self._clean < self.every
         self._inner.stiff_ef = self.stiff_ef_on if on else 0.0
         self.frames_untangling += int(on)
         self._decided = True
