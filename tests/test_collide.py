@@ -165,8 +165,8 @@ def test_gated_drape_ends_where_an_ungated_one_does(scene):
 def test_a_shirt_whose_untangling_switches_settles(scene):
     """small.yaml's shirt #2 comes apart and crosses again while it falls: with untangling
     switched off the moment a test counted no crossing, it never settled (not_static after
-    300 frames; ungated it settles in 106). Untangling now stays on, tested every frame, for
-    ``untangle_check_frames`` frames after the last crossing, and the drape settles."""
+    300 frames; ungated it settles in 106). Untangling now stays on, tested every
+    ``untangle_check_frames`` frames at least, until a later test finds none, and the drape settles."""
     from garment_ops.dataset.config import load_config
     from garment_ops.dataset.pipeline import drape_settings
     from garment_ops.dataset.specs import make_spec

@@ -73,7 +73,8 @@ class DrapeSettings:
     """Edge-face untangling (the self-collision part that pulls apart cloth
     passing through itself) runs only while a tangle test finds crossings
     (:mod:`~garment_ops.drape.tangle`): the test runs at the start of every
-    phase, every frame while tangled, and every this many frames otherwise.
+    phase and every this many frames; crossings found keep it on until a later
+    test finds none (so at least this many frames).
     0: untangling in every step, ungated (the behaviour before issue 20)."""
     sew_stiffness: float = 0.25
     """Sewing springs: stiffness as a fraction of the explicit limit m / dt^2 of the lighter copy."""

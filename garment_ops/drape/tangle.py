@@ -15,8 +15,8 @@ sharing a vertex), with a BVH query of its own (``wp.Mesh`` over the cloth).
 (:meth:`GatedUntangling.restart`) and then every
 :attr:`~garment_ops.drape.settings.DrapeSettings.untangle_check_frames` frames
 (the test costs about one untangling launch, a default frame has 3 x 5 of
-them), and every frame while the cloth is tangled; untangling is on for a
-frame exactly when the last test found a crossing.
+them); untangling is on for a frame exactly when the last test found a
+crossing, so once on it stays on until a later test finds none.
 
 Warp is imported by the functions; importing this module imports only numpy
 and :mod:`~garment_ops.drape.settle`.
@@ -137,7 +137,7 @@ class GatedUntangling(_BroadPhasePerFrame):
     :class:`~garment_ops.drape.settle._BroadPhasePerFrame`) with edge-face
     untangling on only for frames whose last tangle test found crossings.
 
-    ``every``: frames between tests while untangled (1: every frame); the
+    ``every``: frames between tests (1: every frame); the
     counters ``tests``, ``frames``, ``frames_untangling`` and ``last_crossings``
     say what it did."""
 
@@ -149,7 +149,6 @@ class GatedUntangling(_BroadPhasePerFrame):
         self.tests = self.frames = self.frames_untangling = 0
         self.last_crossings = 0
         self._since = self.every  # the first frame tests
-        self._clean = self.every  # consecutive tests without crossings (none found yet: off)
         self._decided = False
 
     def restart(self) -> None:
@@ -163,17 +162,17 @@ class GatedUntangling(_BroadPhasePerFrame):
         takes it before the frame's first step, where a read-back is possible;
         otherwise :meth:`frame_begin` takes it."""
         self.frames += 1
-        if self.last_crossings > 0 or self._clean < self.every or self._since >= self.every:
+        if self._since >= self.every:
             self.last_crossings = self.test(particle_q)
             self.tests += 1
             self._since = 0
-            self._clean = 0 if self.last_crossings > 0 else self._clean + 1
         self._since += 1
-        # on while tangled and for ``every`` frames after the last crossing (each tested):
-        # switched off the moment the count reached 0, cloth that only just came apart
-        # crossed again and the switching kept a shirt from settling (small.yaml's shirt #2
-        # ended not_static after 300 frames; it settles in 106 ungated)
-        on = self.last_crossings > 0 or self._clean < self.every
+        # a test every ``every`` frames; crossings found keep untangling on until a later test
+        # finds none, so it runs ``every`` frames at least. (Tested every frame while tangled
+        # and switched off at the first clean count, cloth that had only just come apart
+        # crossed again, and the switching kept small.yaml's shirt #2 from settling:
+        # not_static after 300 frames, where it settles in 106 ungated.)
+        on = self.last_crossings > 0
         self._inner.stiff_ef = self.stiff_ef_on if on else 0.0
         self.frames_untangling += int(on)
         self._decided = True
