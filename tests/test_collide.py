@@ -116,7 +116,7 @@ def test_tangled_start_is_untangled():
     start = count_crossings(model, model.particle_q)
     assert start > 10
     _, gate, end = _run_sheets(untangle=True)
-    assert 0 < gate.frames_untangling < gate.frames  # on while tangled, then off
+    assert gate.latched and gate.frames_untangling == gate.frames  # on from the first crossing found
     assert end == 0
     _, gate_off, end_off = _run_sheets(untangle=False)
     assert end_off > 10  # without untangling the sheets stay crossed: it is the untangling that untangles
@@ -165,8 +165,8 @@ def test_gated_drape_ends_where_an_ungated_one_does(scene):
 def test_a_shirt_whose_untangling_switches_settles(scene):
     """small.yaml's shirt #2 comes apart and crosses again while it falls: with untangling
     switched off the moment a test counted no crossing, it never settled (not_static after
-    300 frames; ungated it settles in 106). Untangling now stays on, tested every
-    ``untangle_check_frames`` frames at least, until a later test finds none, and the drape settles."""
+    300 frames; ungated it settles in 106). From the first test that finds crossings untangling now
+    runs in every frame, as ungated, and the drape settles."""
     from garment_ops.dataset.config import load_config
     from garment_ops.dataset.pipeline import drape_settings
     from garment_ops.dataset.specs import make_spec

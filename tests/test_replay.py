@@ -1,7 +1,7 @@
 """Recorded and replayed solver steps (garment_ops/drape/replay.py) give the drape
 that stepping gives, bit for bit: a real coarse garment through every default
 phase (soft fall with held supports, settle, equilibrium check) with gated
-edge-face untangling switching on and off, and sewing springs whose rest
+edge-face untangling on (a shirt) and off (a skirt), and sewing springs whose rest
 lengths change every frame in a persistent buffer. A spy on
 Replay.run counts what was recorded and replayed, so a replay that silently fell
 back to stepping fails the test instead of passing it."""
@@ -74,16 +74,18 @@ def _both(draper, sample, body, settings, counts):
     return out
 
 
-def test_replayed_drape_equals_stepped(draper, counts):
-    """A coarse shirt (seed 0): its tangle test turns edge-face untangling on for
-    two frames, so steps with and without it are recorded and replayed."""
+@pytest.mark.parametrize("garment_type, untangling", [("shirt", True), ("skirt", False)])
+def test_replayed_drape_equals_stepped(draper, counts, garment_type, untangling):
+    """Coarse seed-0 drapes: the shirt starts tangled, so its tangle test turns edge-face
+    untangling on from the first frame; the skirt never tangles, so it runs without. Steps
+    of both settings are recorded and replayed."""
     body = make_body(sample_betas(np.random.default_rng(1000)))
-    sample = random_sample("shirt", seed=0, measurements=measure(body), resolution="coarse")
+    sample = random_sample(garment_type, seed=0, measurements=measure(body), resolution="coarse")
     (a, ca), (b, cb) = _both(draper, sample, body, DrapeSettings(), counts)
     assert ca["recorded"] == ca["replayed"] == 0 and ca["stepped"] > 0
     # up to 4 recordings a phase and untangling setting with 5 substeps, 3 in the check (20 substeps)
     assert cb["stepped"] == 0 and 0 < cb["recorded"] <= 24 and cb["replayed"] > 20 * cb["recorded"]
-    assert {v[1] for v in cb["variants"]} == {False, True}, cb["variants"]  # untangling off and on
+    assert {v[1] for v in cb["variants"]} == {untangling}, cb["variants"]  # untangling on / off
     assert a.status == b.status == "ok", (a.reason, b.reason)
     assert a.reason == b.reason and a.frames == b.frames > 20
     assert np.array_equal(a.verts, b.verts) and np.array_equal(a.raw_verts, b.raw_verts)

@@ -73,8 +73,8 @@ class DrapeSettings:
     """Edge-face untangling (the self-collision part that pulls apart cloth
     passing through itself) runs only while a tangle test finds crossings
     (:mod:`~garment_ops.drape.tangle`): the test runs at the start of every
-    phase and every this many frames; crossings found keep it on until a later
-    test finds none (so at least this many frames).
+    phase and every this many frames until one finds crossings; from then on
+    it runs in every frame of that model, as ungated.
     0: untangling in every step, ungated (the behaviour before issue 20)."""
     sew_stiffness: float = 0.25
     """Sewing springs: stiffness as a fraction of the explicit limit m / dt^2 of the lighter copy."""

@@ -15,8 +15,8 @@ sharing a vertex), with a BVH query of its own (``wp.Mesh`` over the cloth).
 (:meth:`GatedUntangling.restart`) and then every
 :attr:`~garment_ops.drape.settings.DrapeSettings.untangle_check_frames` frames
 (the test costs about one untangling launch, a default frame has 3 x 5 of
-them); untangling is on for a frame exactly when the last test found a
-crossing, so once on it stays on until a later test finds none.
+them) until one finds a crossing; from that frame on untangling runs in
+every frame of the model, as it did ungated.
 
 Warp is imported by the functions; importing this module imports only numpy
 and :mod:`~garment_ops.drape.settle`.
@@ -149,6 +149,7 @@ class GatedUntangling(_BroadPhasePerFrame):
         self.tests = self.frames = self.frames_untangling = 0
         self.last_crossings = 0
         self._since = self.every  # the first frame tests
+        self.latched = False  # a test found crossings: untangling on from then on
         self._decided = False
 
     def restart(self) -> None:
@@ -162,17 +163,18 @@ class GatedUntangling(_BroadPhasePerFrame):
         takes it before the frame's first step, where a read-back is possible;
         otherwise :meth:`frame_begin` takes it."""
         self.frames += 1
-        if self._since >= self.every:
+        if not self.latched and self._since >= self.every:
             self.last_crossings = self.test(particle_q)
             self.tests += 1
             self._since = 0
+            self.latched = self.last_crossings > 0
         self._since += 1
-        # a test every ``every`` frames; crossings found keep untangling on until a later test
-        # finds none, so it runs ``every`` frames at least. (Tested every frame while tangled
-        # and switched off at the first clean count, cloth that had only just come apart
-        # crossed again, and the switching kept small.yaml's shirt #2 from settling:
-        # not_static after 300 frames, where it settles in 106 ungated.)
-        on = self.last_crossings > 0
+        # a test every ``every`` frames until one finds crossings; from then on untangling
+        # runs in every frame of this model, as ungated. (Switched off again when a later
+        # test found none, cloth that had only just come apart crossed again, and the
+        # switching kept shirts from settling: small.yaml's shirt #2 and studio.yaml's
+        # shirt #5 ended not_static after 300 frames, where ungated they settle in 106 / 174.)
+        on = self.latched
         self._inner.stiff_ef = self.stiff_ef_on if on else 0.0
         self.frames_untangling += int(on)
         self._decided = True
