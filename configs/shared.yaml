@@ -4,15 +4,15 @@
 # Estimate (benchmarks/estimate_build.py configs/shared.yaml --samples 4 --workers 2; a short
 # real build of this config, extrapolated: one drape task per core, tasks scale per core,
 # time = samples x (drape CPU + other task CPU + per-task overhead) / cores + start-up):
-# measured 2026-12-21 19:09 on main with issue 20's replayed steps, gated untangling, one model
-# build per drape and our own body contacts; 4 samples per type, 2 workers, machine quiet (the
-# tasks got 97 % of a core):
-#   drape CPU s per sample (mean of 4): shirt 1.8, skirt 1.8, kimono 1.3 (12 of 12 ok);
-#   besides the drape 0.13 s (spec, 3 sketches, writes) + 0.12 s outside the tasks; 3.13 core-hours
+# measured 2026-12-21 20:29 on main with issue 20's replayed steps, gated untangling (latched from
+# the first crossing), one model build per drape and our own body contacts; 4 samples per type,
+# 2 workers, machine quiet (the tasks got 97 % of a core):
+#   drape CPU s per sample (mean of 4): shirt 2.5, skirt 1.8, kimono 1.8 (12 of 12 ok);
+#   besides the drape 0.13 s (spec, 3 sketches, writes) + 0.16 s outside the tasks; 3.91 core-hours
 #   cores   hours, a whole core per task
-#       2   1.56
-#      16   0.20  (12 min)
-#      64   0.05  (3 min)
+#       2   1.96
+#      16   0.25  (15 min)
+#      64   0.06  (4 min)
 # Both goals hold (under 3 h on 2 cores, under 30 min on 16). Before that work (cf350ee, the same
 # command at 3 samples on a machine at load ~4.5) it was 10.8 core-hours: 5.4 h on 2 cores, 41 min
 # on 16. 12 samples is a small sample: the ok rate of 2,000 per type and the retries it costs
