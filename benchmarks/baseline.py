@@ -198,3 +198,27 @@ def stored_samples(url: str) -> dict:
                            "drape_wall_s": st.get("drape_seconds", float("nan")),
                            "compile_s": st.get("compile_seconds", float("nan"))})
     return out
+
+
+def scene(gt: str, i: int, resolution: str):
+    """Sample ``i`` of type ``gt`` at ``resolution`` and its body: the seeded pair every drape
+    benchmark and every revision it compares draws (sample seed ``i``, body seed ``1000 + i``)."""
+    import numpy as np
+
+    from garment_ops.body import make_body, measure, sample_betas
+    from garment_ops.patterns import random_sample
+
+    body = make_body(sample_betas(np.random.default_rng(1000 + i)))
+    return random_sample(gt, seed=i, measurements=measure(body), resolution=resolution), body
+
+
+def stop_worker(proc: subprocess.Popen) -> None:
+    """End a benchmark's worker process: close its stdin (it exits at end of input), wait 30 s,
+    then kill it."""
+    if proc.poll() is None:
+        proc.stdin.close()
+        try:
+            proc.wait(30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()

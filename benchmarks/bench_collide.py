@@ -110,13 +110,10 @@ def _install(prof: _Profile) -> None:
 
 
 def _scene(gt: str, i: int, resolution: str):
-    import numpy as np
+    """Sample ``i`` of type ``gt`` and its body (:func:`baseline.scene`)."""
+    import baseline  # beside this file: the script's folder is on sys.path
 
-    from garment_ops.body import make_body, measure, sample_betas
-    from garment_ops.patterns import random_sample
-
-    body = make_body(sample_betas(np.random.default_rng(1000 + i)))
-    return random_sample(gt, seed=i, measurements=measure(body), resolution=resolution), body
+    return baseline.scene(gt, i, resolution)
 
 
 def _worker(code: str) -> int:
@@ -172,13 +169,9 @@ class Worker:
         return self._read()
 
     def close(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.stdin.close()
-            try:
-                self.proc.wait(30)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        import baseline  # beside this file: the script's folder is on sys.path
+
+        baseline.stop_worker(self.proc)
 
 
 def _g(v) -> str:

@@ -52,14 +52,10 @@ FIGURES = ("median_cpu_s", "median_wall_s", "drapes_per_core_hour", "drapes_per_
 
 
 def _scene(gt: str, i: int, resolution: str):
-    """Sample ``i`` of type ``gt`` and its body, as every revision draws them."""
-    import numpy as np
+    """Sample ``i`` of type ``gt`` and its body (:func:`baseline.scene`)."""
+    import baseline  # beside this file: the script's folder is on sys.path
 
-    from garment_ops.body import make_body, measure, sample_betas
-    from garment_ops.patterns import random_sample
-
-    body = make_body(sample_betas(np.random.default_rng(1000 + i)))
-    return random_sample(gt, seed=i, measurements=measure(body), resolution=resolution), body
+    return baseline.scene(gt, i, resolution)
 
 
 def _row(gt: str, i: int, sample, r, wall_s: float, cpu_s: float) -> dict:
@@ -160,13 +156,9 @@ class Subprocess:
         return row
 
     def close(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.stdin.close()
-            try:
-                self.proc.wait(30)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        import baseline  # beside this file: the script's folder is on sys.path
+
+        baseline.stop_worker(self.proc)
 
 
 # ---------------------------------------------------------------- figures and printing
