@@ -1,7 +1,7 @@
 """Two drivers on one store, and damaged stores.
 
 - the lease: a second holder is refused naming the first; a SIGKILLed holder's
-  lease expires; two real builds started together: one runs, the other is
+  lease expires (at once when it ran on this host); two real builds started together: one runs, the other is
   refused in one line, and no sample is simulated twice;
 - every kind of damage (corrupt, truncated and deleted chunks, a corrupt status,
   a missing array or group) is reported by ``verify`` with its sample and
@@ -37,7 +37,9 @@ REPO = Path(__file__).resolve().parents[1]
 # ---------------------------------------------------------------- the lease
 
 _HOLDER = r"""
-import sys, time
+import socket, sys, time
+if len(sys.argv) > 2:  # a holder on another host: its pid means nothing here
+    socket.gethostname = lambda: sys.argv[2]
 from garment_ops.dataset import lease as L
 lease = L.acquire(sys.argv[1], "holder A")
 print("held", flush=True)
@@ -47,14 +49,21 @@ while True:
 """
 
 
+def _holder(url: str, *host: str) -> subprocess.Popen:
+    a = subprocess.Popen([sys.executable, "-c", _HOLDER, url, *host], stdout=subprocess.PIPE, text=True,
+                         env={**os.environ, "PYTHONPATH": str(REPO)}, start_new_session=True)
+    assert a.stdout.readline().strip() == "held"
+    return a
+
+
 def test_a_second_holder_is_refused_and_a_killed_holders_lease_expires(tmp_path, monkeypatch):
+    """A holder on another host (its pid cannot be checked from here) keeps the lease until
+    its heartbeat is older than the TTL."""
     monkeypatch.setenv("GARMENT_LEASE_TTL_S", "3")
     url = str(tmp_path / "s.zarr")
-    a = subprocess.Popen([sys.executable, "-c", _HOLDER, url], stdout=subprocess.PIPE, text=True,
-                         env={**os.environ, "PYTHONPATH": str(REPO)}, start_new_session=True)
+    a = _holder(url, "another-host")
     try:
-        assert a.stdout.readline().strip() == "held"
-        with pytest.raises(L.LeaseHeld, match=f"holder A \\(pid {a.pid} on "):
+        with pytest.raises(L.LeaseHeld, match=f"holder A \\(pid {a.pid} on another-host"):
             L.acquire(url, "B", settle_s=0.1)
         time.sleep(4.0)  # longer than the TTL: a live holder keeps its lease by renewing it
         with pytest.raises(L.LeaseHeld, match=f"pid {a.pid}"):
@@ -70,6 +79,32 @@ def test_a_second_holder_is_refused_and_a_killed_holders_lease_expires(tmp_path,
     assert L.holder_of(url)["what"] == "B"
     lease.release()
     assert L.holder_of(url) is None and not Path(url + ".lease").exists()
+
+
+@pytest.mark.parametrize("reaped", [True, False], ids=["reaped", "zombie"])
+def test_a_killed_holder_on_this_host_frees_the_lease_at_once(tmp_path, reaped):
+    """``ray job stop`` SIGKILLs a driver that takes more than 3 s to shut down; the job
+    submitted again on the same node must not wait out the TTL (60 s) for a dead process."""
+    url = str(tmp_path / "s.zarr")
+    a = _holder(url)
+    try:
+        with pytest.raises(L.LeaseHeld, match=f"pid {a.pid}"):  # alive: refused
+            L.acquire(url, "B", settle_s=0.1)
+    finally:
+        os.killpg(a.pid, signal.SIGKILL)
+    if reaped:
+        a.wait(10)
+    else:  # killed, not yet reaped by its parent
+        deadline = time.monotonic() + 10
+        while Path(f"/proc/{a.pid}/stat").read_bytes().rsplit(b")", 1)[-1].split()[0] != b"Z":
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+    try:
+        lease = L.acquire(url, "B", settle_s=0.1)
+        assert L.holder_of(url)["what"] == "B"
+        lease.release()
+    finally:
+        a.wait(10)
 
 
 def test_a_holder_that_lost_its_lease_learns_it(tmp_path, monkeypatch):

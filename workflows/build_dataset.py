@@ -496,14 +496,14 @@ def _run_build(config: BuildConfig, url: str, lease, *, address: str | None, tty
                 S.update_root_attrs(url, {"mlflow": {**prev, "step": tracker.step}}, config.storage_options)
                 tracker.finish(url, config.storage_options, report.to_dict(),
                                "FINISHED" if report.status == "finished" else "KILLED")
+        lease.release()  # before Ray's shutdown: ``ray job stop`` SIGKILLs a driver after 3 s
         if own_ray:
             ray.shutdown()
     return report
 
 
 def default_hard_timeout(time_budget_s: float) -> float:
-    """Wall seconds after which the driver cancels a sample's task: beyond the drape's
-    own wall-clock safety stop (WALL_FACTOR x each attempt's CPU budget + slack)."""
+    """Wall seconds after which the driver cancels a task: past the drape's own stop (WALL_FACTOR x budget)."""
     from garment_ops.drape.settings import WALL_FACTOR, WALL_SLACK_S
 
     return WALL_FACTOR * time_budget_s + 2 * WALL_SLACK_S + 120.0

@@ -6,7 +6,11 @@ once, and a heartbeat file that its holder rewrites every
 :data:`~garment_ops.limits.LEASE_RENEW_S`:
 
 1. look: a live claim by someone else (its heartbeat is younger than the TTL)
-   refuses us, naming its holder; stale claims (a SIGKILLed holder) are removed;
+   refuses us, naming its holder; stale claims are removed. A claim is stale
+   when its heartbeat is older than the TTL, or at once when its holder was a
+   process on this host that no longer runs (a SIGKILLed driver: ``ray job
+   stop`` kills a driver that takes longer than ``RAY_JOB_STOP_WAIT_TIME_S``,
+   3 s by default, to shut down);
 2. write our claim and heartbeat;
 3. after :data:`~garment_ops.limits.LEASE_SETTLE_S`, look again: the oldest
    live claim (by the file system's modification time, ties by id) holds the
@@ -120,6 +124,28 @@ class Lease:
             pass
 
 
+def _holder_gone(holder: dict) -> bool:
+    """True when ``holder`` was a process on this host that no longer runs (or is a
+    zombie). Another host's holder, or an unreadable claim, is never gone by this test."""
+    pid = holder.get("pid")
+    if holder.get("host") != socket.gethostname() or not isinstance(pid, int) or pid <= 0:
+        return False
+    if pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except OSError:  # EPERM: it runs, as another user
+        return False
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            state = f.read().rsplit(b")", 1)[-1].split()[0]
+        return state in (b"Z", b"X")
+    except (OSError, IndexError):
+        return False
+
+
 def _claims(fs, base: str, ttl: float, now_fs: float) -> tuple[list, list]:
     """(live claims sorted oldest first as (mtime, id, holder), stale claim ids)."""
     try:
@@ -145,6 +171,9 @@ def _claims(fs, base: str, ttl: float, now_fs: float) -> tuple[list, list]:
             holder = json.loads(fs.cat_file(parts["claim"]["name"]))
         except Exception:  # noqa: BLE001 - a claim being written, or garbage: still a claim
             holder = {}
+        if _holder_gone(holder):
+            stale.append(cid)
+            continue
         live.append((_mtime(parts["claim"]), cid, holder))
     live.sort(key=lambda c: (c[0], c[1]))
     return live, stale
