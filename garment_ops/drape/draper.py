@@ -161,7 +161,8 @@ class Draper:
         if not s.self_collision:
             solver.collision.stiff_vf = solver.collision.stiff_ee = solver.collision.stiff_ef = 0.0
         elif s.untangle_check_frames > 0:
-            solver.collision = GatedUntangling(solver.collision, model, s.untangle_check_frames)
+            solver.collision = GatedUntangling(solver.collision, model, s.untangle_check_frames,
+                                                s.untangle_release_tests)
         else:
             solver.collision = _BroadPhasePerFrame(solver.collision)
         pipe = BodyContacts(model, s.contact_gap_m)

@@ -74,8 +74,15 @@ class DrapeSettings:
     passing through itself) runs only while a tangle test finds crossings
     (:mod:`~garment_ops.drape.tangle`): the test runs at the start of every
     phase and every this many frames until one finds crossings; from then on
-    it runs in every frame of that model, as ungated.
+    it runs in every frame until ``untangle_release_tests`` tests in a row find
+    none, once per model.
     0: untangling in every step, ungated (the behaviour before issue 20)."""
+    untangle_release_tests: int = 3
+    """Clean tangle tests in a row (one every ``untangle_check_frames`` frames)
+    after which untangling stops again, once per model; cloth that crosses
+    again after that untangles in every frame of the model. Kimonos and shirts
+    cross where their seams are welded and come apart within a few frames.
+    0: on for good from the first crossing."""
     sew_stiffness: float = 0.25
     """Sewing springs: stiffness as a fraction of the explicit limit m / dt^2 of the lighter copy."""
     sew_damping: float = 0.5
@@ -203,6 +210,7 @@ SETTING_RANGES: dict = {
     "collide_every_step": ("bool", None, None, False),
     "self_collision": ("bool", None, None, False),
     "untangle_check_frames": ("int", 0, 1_000_000, False),
+    "untangle_release_tests": ("int", 0, 1_000_000, False),
     "sew_stiffness": ("float", 0.0, 10.0, True),
     "sew_damping": ("float", 0.0, 10.0, False),
     "sew_speed": ("float", 0.0, 100.0, True),

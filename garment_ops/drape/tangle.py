@@ -15,8 +15,10 @@ sharing a vertex), with a BVH query of its own (``wp.Mesh`` over the cloth).
 (:meth:`GatedUntangling.restart`) and then every
 :attr:`~garment_ops.drape.settings.DrapeSettings.untangle_check_frames` frames
 (the test costs about one untangling launch, a default frame has 3 x 5 of
-them) until one finds a crossing; from that frame on untangling runs in
-every frame of the model, as it did ungated.
+them) until one finds a crossing. Untangling then runs in every frame until
+:attr:`~garment_ops.drape.settings.DrapeSettings.untangle_release_tests` tests
+in a row find none (once per model: cloth that crosses again after that
+untangles in every frame of the model, as it did ungated).
 
 Warp is imported by the functions; importing this module imports only numpy
 and :mod:`~garment_ops.drape.settle`.
@@ -141,15 +143,19 @@ class GatedUntangling(_BroadPhasePerFrame):
     counters ``tests``, ``frames``, ``frames_untangling`` and ``last_crossings``
     say what it did."""
 
-    def __init__(self, inner, model, every: int):
+    def __init__(self, inner, model, every: int, release: int = 0):
         super().__init__(inner)
         self.stiff_ef_on = float(inner.stiff_ef)
         self.test = TangleTest(model)
         self.every = max(1, int(every))
+        self.release = max(0, int(release))
         self.tests = self.frames = self.frames_untangling = 0
         self.last_crossings = 0
         self._since = self.every  # the first frame tests
-        self.latched = False  # a test found crossings: untangling on from then on
+        self.on = False  # untangling this frame
+        self.released = False  # untangling stopped once after clean tests
+        self.latched = False  # on for good: no more tests in this model
+        self._clean = 0
         self._decided = False
 
     def restart(self) -> None:
@@ -161,24 +167,33 @@ class GatedUntangling(_BroadPhasePerFrame):
         the host) at the frame's start positions ``particle_q``; True: untangling on.
         A caller whose steps are recorded and replayed (:mod:`~garment_ops.drape.replay`)
         takes it before the frame's first step, where a read-back is possible;
-        otherwise :meth:`frame_begin` takes it."""
+        otherwise :meth:`frame_begin` takes it.
+
+        Off, a test every ``every`` frames until one finds crossings; on, tests go on
+        and ``release`` clean ones in a row switch it off again, once per model; cloth
+        that crosses after that release untangles in every frame of the model, as
+        ungated (``latched``). ``release`` 0: on for good from the first crossing.
+        (Switched off after every clean test, cloth that had only just come apart
+        crossed again, and the switching kept shirts from settling: small.yaml's shirt
+        #2 and studio.yaml's shirt #5 ended not_static after 300 frames, where ungated
+        they settle in 106 / 174.)"""
         self.frames += 1
         if not self.latched and self._since >= self.every:
-            self.last_crossings = self.test(particle_q)
+            n = self.last_crossings = self.test(particle_q)
             self.tests += 1
             self._since = 0
-            self.latched = self.last_crossings > 0
+            if not self.on and n > 0:
+                self.on, self._clean = True, 0
+                self.latched = self.released or self.release == 0
+            elif self.on:
+                self._clean = 0 if n > 0 else self._clean + 1
+                if self._clean >= self.release:
+                    self.on, self.released = False, True
         self._since += 1
-        # a test every ``every`` frames until one finds crossings; from then on untangling
-        # runs in every frame of this model, as ungated. (Switched off again when a later
-        # test found none, cloth that had only just come apart crossed again, and the
-        # switching kept shirts from settling: small.yaml's shirt #2 and studio.yaml's
-        # shirt #5 ended not_static after 300 frames, where ungated they settle in 106 / 174.)
-        on = self.latched
-        self._inner.stiff_ef = self.stiff_ef_on if on else 0.0
-        self.frames_untangling += int(on)
+        self._inner.stiff_ef = self.stiff_ef_on if self.on else 0.0
+        self.frames_untangling += int(self.on)
         self._decided = True
-        return on
+        return self.on
 
     def frame_begin(self, particle_q, particle_qd, dt):
         if self.stale:
