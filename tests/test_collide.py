@@ -88,7 +88,7 @@ def _crossed_sheets():
     return b.finalize(device="cpu")
 
 
-def _run_sheets(untangle: bool, frames: int = 12):
+def _run_sheets(untangle: bool, frames: int = 12, release: int = 0):
     import newton
     from newton.solvers import SolverStyle3D
 
@@ -97,7 +97,7 @@ def _run_sheets(untangle: bool, frames: int = 12):
         solver = SolverStyle3D(model, config=SolverStyle3D.Config(iterations=3, linear_iterations=5))
     if not untangle:
         solver.collision.stiff_ef = 0.0  # what the gate turns on: off for good
-    gate = solver.collision = GatedUntangling(solver.collision, model, 4)
+    gate = solver.collision = GatedUntangling(solver.collision, model, 4, release)
     s0, s1 = model.state(), model.state()
     contacts = newton.Contacts(0, 0, device="cpu")  # no body: nothing to collide with
 
@@ -120,6 +120,16 @@ def test_tangled_start_is_untangled():
     assert end == 0
     _, gate_off, end_off = _run_sheets(untangle=False)
     assert end_off > 10  # without untangling the sheets stay crossed: it is the untangling that untangles
+
+
+def test_untangling_stops_after_clean_tests_once():
+    """With release 2 the gate switches untangling off after two clean tests in a row, and the
+    sheets it untangled stay apart."""
+    quiet_warp()
+    _, gate, end = _run_sheets(untangle=True, frames=24, release=2)
+    assert gate.released and not gate.on and not gate.latched
+    assert 0 < gate.frames_untangling < gate.frames
+    assert end == 0
 
 
 def test_material_in_place_steps_like_a_rebuilt_model(scene):
@@ -162,18 +172,29 @@ def test_gated_drape_ends_where_an_ungated_one_does(scene):
         assert abs(getattr(qa, k) - getattr(qb, k)) < 2e-4, k  # 0.2 mm against the 5 / 15 mm gate
 
 
-def test_a_shirt_whose_untangling_switches_settles(scene):
+def test_a_shirt_whose_untangling_switches_settles(scene, monkeypatch):
     """small.yaml's shirt #2 comes apart and crosses again while it falls: with untangling
     switched off the moment a test counted no crossing, it never settled (not_static after
-    300 frames; ungated it settles in 106). From the first test that finds crossings untangling now
-    runs in every frame, as ungated, and the drape settles."""
+    300 frames; ungated it settles in 106). Untangling now stops only after
+    ``untangle_release_tests`` clean tests in a row, once per model; this shirt's welded
+    model releases it, and the drape settles."""
     from garment_ops.dataset.config import load_config
     from garment_ops.dataset.pipeline import drape_settings
     from garment_ops.dataset.specs import make_spec
+    from garment_ops.drape import tangle
 
+    gates = []
+    init = tangle.GatedUntangling.__init__
+
+    def spy(self, *a, **k):
+        init(self, *a, **k)
+        gates.append(self)
+
+    monkeypatch.setattr(tangle.GatedUntangling, "__init__", spy)
     draper = scene[0]
     cfg = load_config(Path(__file__).resolve().parents[1] / "configs" / "small.yaml")
     spec = make_spec(cfg, "shirt", 2)
     r = draper.drape(spec.sample, spec.body, settings=drape_settings(cfg), retry=False)
     assert r.ok, (r.reason, r.frames)
+    assert any(g.released for g in gates), [(g.tests, g.frames, g.frames_untangling) for g in gates]
     assert r.quality.equilibrium_p95_m < 0.015 and r.quality.equilibrium_mean_m < 0.005

@@ -74,18 +74,19 @@ def _both(draper, sample, body, settings, counts):
     return out
 
 
-@pytest.mark.parametrize("garment_type, untangling", [("shirt", True), ("skirt", False)])
+@pytest.mark.parametrize("garment_type, untangling", [("shirt", {True, False}), ("skirt", {False})],
+                         ids=["shirt-switching", "skirt-off"])
 def test_replayed_drape_equals_stepped(draper, counts, garment_type, untangling):
-    """Coarse seed-0 drapes: the shirt starts tangled, so its tangle test turns edge-face
-    untangling on from the first frame; the skirt never tangles, so it runs without. Steps
-    of both settings are recorded and replayed."""
+    """Coarse seed-0 drapes: the shirt's welded model starts tangled, so its tangle test turns
+    edge-face untangling on at its first frame and off again after clean tests; the skirt never
+    tangles, so it runs without. Steps of both settings are recorded and replayed."""
     body = make_body(sample_betas(np.random.default_rng(1000)))
     sample = random_sample(garment_type, seed=0, measurements=measure(body), resolution="coarse")
     (a, ca), (b, cb) = _both(draper, sample, body, DrapeSettings(), counts)
     assert ca["recorded"] == ca["replayed"] == 0 and ca["stepped"] > 0
     # up to 4 recordings a phase and untangling setting with 5 substeps, 3 in the check (20 substeps)
     assert cb["stepped"] == 0 and 0 < cb["recorded"] <= 24 and cb["replayed"] > 20 * cb["recorded"]
-    assert {v[1] for v in cb["variants"]} == {untangling}, cb["variants"]  # untangling on / off
+    assert {v[1] for v in cb["variants"]} == untangling, cb["variants"]  # untangling on / off
     assert a.status == b.status == "ok", (a.reason, b.reason)
     assert a.reason == b.reason and a.frames == b.frames > 20
     assert np.array_equal(a.verts, b.verts) and np.array_equal(a.raw_verts, b.raw_verts)
