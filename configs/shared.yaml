@@ -1,21 +1,23 @@
 # The next shared dataset (issue 20): 2,000 drapes per type at coarse resolution.
 # Goal: under 3 hours on this 2-core machine, under 30 minutes on 16 cores.
 #
-# Estimate (benchmarks/estimate_build.py configs/shared.yaml --samples 4 --workers 2; a short
+# Estimate (benchmarks/estimate_build.py configs/shared.yaml --samples 8 --workers 2; a short
 # real build of this config, extrapolated: one drape task per core, tasks scale per core,
 # time = samples x (drape CPU + other task CPU + per-task overhead) / cores + start-up):
-# measured 2026-12-21 20:29 on main with issue 20's replayed steps, gated untangling (latched from
-# the first crossing), one model build per drape and our own body contacts; 4 samples per type,
-# 2 workers, machine quiet (the tasks got 97 % of a core):
-#   drape CPU s per sample (mean of 4): shirt 2.5, skirt 1.8, kimono 1.8 (12 of 12 ok);
-#   besides the drape 0.13 s (spec, 3 sketches, writes) + 0.16 s outside the tasks; 3.91 core-hours
+# measured 2026-12-21 21:43 on the gate2 branch (issue 20's replayed steps, gated untangling that
+# stops after 3 clean tests once per model, one model build per drape, our own body contacts);
+# --samples 8, 2 workers, machine busy (load ~5: the tasks got 47 % of a core, so the CPU figures
+# count, not the wall):
+#   drape CPU s per sample (mean of 8): shirt 2.7 (max 7.6), skirt 1.6, kimono 1.6 (24 of 24 ok);
+#   besides the drape 0.28 s (spec, 3 sketches, writes; wall, busy) + 0.11 s outside the tasks;
+#   3.96 core-hours (20:29, gate on for good, 4 samples, quiet: 3.91)
 #   cores   hours, a whole core per task
-#       2   1.96
+#       2   1.98
 #      16   0.25  (15 min)
 #      64   0.06  (4 min)
 # Both goals hold (under 3 h on 2 cores, under 30 min on 16). Before that work (cf350ee, the same
 # command at 3 samples on a machine at load ~4.5) it was 10.8 core-hours: 5.4 h on 2 cores, 41 min
-# on 16. 12 samples is a small sample: the ok rate of 2,000 per type and the retries it costs
+# on 16. 24 samples is a small sample: the ok rate of 2,000 per type and the retries it costs
 # (time_budget_s 60, retry_gentler) can move the figure; re-run the command with --samples 20
 # before a long build.
 #
