@@ -21,7 +21,7 @@ import numpy as np
 from .config import SketchConfig
 from .contours import chain
 from .io import SketchImageError, open_image
-from .strokes import Stroke, draw_strokes, fit_strokes, stroke_length
+from .strokes import Stroke, draw_polylines, fit_strokes, stroke_length
 
 __all__ = ["canvas_strokes", "ink_map", "normalize_user_sketch", "skeleton_strokes", "smooth_polylines"]
 
@@ -139,22 +139,24 @@ def _background_field(rgb: np.ndarray, strength: np.ndarray) -> np.ndarray | Non
 
     Fitted on every ``step``-th pixel of every ``step``-th row (about 96 x 96 samples), by
     least squares through the normal equations (6 unknowns per channel), twice, keeping
-    the samples within 4 median absolute residuals of the first fit."""
+    the samples within 4 median absolute residuals of the first fit. The samples lie on
+    a grid, so the normal equations are sums of u^a v^b over the kept samples: moments
+    of the (rows, cols) keep mask between powers of v and of u, two small matrix
+    products instead of a (samples, 6) basis."""
     h, w, c = rgb.shape
     step = max(1, int(max(h, w) // 96))
-    sub_rgb = rgb[::step, ::step].reshape(-1, c)
-    sub_s = strength[::step, ::step].ravel()
+    sub = rgb[::step, ::step]
+    sub_s = strength[::step, ::step]
     uu = (np.arange(0, w, step) / max(w - 1, 1)) * 2 - 1
     vv = (np.arange(0, h, step) / max(h - 1, 1)) * 2 - 1
-    u = np.broadcast_to(uu[None, :], (len(vv), len(uu))).ravel()
-    v = np.broadcast_to(vv[:, None], (len(vv), len(uu))).ravel()
-    basis = np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], axis=1)
+    up = uu[None, :] ** np.arange(5)[:, None]  # (5, cols): u^0 .. u^4
+    vp = vv[None, :] ** np.arange(5)[:, None]  # (5, rows)
     keep = sub_s <= np.percentile(sub_s, 60)  # ink is at most a quarter of the page
     if keep.sum() < 20:
         return None
     for _ in range(2):
-        coef = _least_squares(basis[keep], sub_rgb[keep])
-        res = _channel_max_abs(sub_rgb - basis @ coef)
+        coef = _grid_least_squares(up, vp, keep, sub)
+        res = _channel_max_abs(sub - _quadratic(coef, uu, vv))
         mad = np.median(res[keep]) + 1e-3
         keep = res < 4.0 * mad + 0.02
         if keep.sum() < 20:
@@ -168,6 +170,37 @@ def _background_field(rgb: np.ndarray, strength: np.ndarray) -> np.ndarray | Non
         out[..., ch] = row[None, :] + ((k[2] + k[5] * vv) * vv).astype(np.float32)[:, None]
         out[..., ch] += (k[4] * vv).astype(np.float32)[:, None] * uu.astype(np.float32)[None, :]
     return out
+
+
+_POWERS = ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))
+"""(power of u, power of v) of the quadratic's six terms: 1, u, v, u^2, u v, v^2."""
+
+
+def _quadratic(coef: np.ndarray, uu: np.ndarray, vv: np.ndarray) -> np.ndarray:
+    """The quadratic of ``coef`` (6, c) on the grid ``vv`` (rows,) x ``uu`` (cols,):
+    (rows, cols, c) float64."""
+    u, v = uu[None, :, None], vv[:, None, None]
+    return coef[0] + coef[1] * u + coef[2] * v + coef[3] * (u * u) + coef[4] * (u * v) + coef[5] * (v * v)
+
+
+def _grid_least_squares(up: np.ndarray, vp: np.ndarray, keep: np.ndarray, sub: np.ndarray) -> np.ndarray:
+    """The quadratic (6, c) fitted by least squares to ``sub`` (rows, cols, c) where
+    ``keep`` (rows, cols) is set; ``up`` (5, cols), ``vp`` (5, rows): the powers 0..4 of
+    the grid's u and v. The same as :func:`_least_squares` on the kept samples' basis
+    (to rounding), which it falls back to when the samples do not pin the quadratic down."""
+    wk = keep.astype(np.float64)
+    m = vp @ wk @ up.T  # m[b, a] = sum of u^a v^b over the kept samples
+    g = np.array([[m[bi + bj, ai + aj] for aj, bj in _POWERS] for ai, bi in _POWERS])
+    rhs = np.empty((6, sub.shape[2]))
+    for ch in range(sub.shape[2]):
+        n = vp[:3] @ (wk * sub[..., ch]) @ up[:3].T
+        rhs[:, ch] = [n[b, a] for a, b in _POWERS]
+    if np.linalg.cond(g) < 1e8:
+        return np.linalg.solve(g, rhs)
+    u = np.broadcast_to(up[1][None, :], keep.shape)[keep]
+    v = np.broadcast_to(vp[1][:, None], keep.shape)[keep]
+    basis = np.stack([u ** a * v ** b for a, b in _POWERS], axis=1)
+    return _least_squares(basis, sub[keep])
 
 
 def _least_squares(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -369,8 +402,8 @@ def normalize_user_sketch(image, config: SketchConfig = SketchConfig(), max_side
     if not strokes:
         raise SketchImageError("no strokes found: the image is empty")
     if fit or config.framing == "fit":
-        return draw_strokes(fit_strokes(strokes, config, y_up=False), config)
-    return draw_strokes(canvas_strokes(strokes, strength.shape, factor, config), config)
+        return draw_polylines(fit_strokes(strokes, config, y_up=False), config)
+    return draw_polylines(canvas_strokes(strokes, strength.shape, factor, config), config)
 
 
 def canvas_strokes(strokes: list[Stroke], shape: tuple[int, int], factor: int, config: SketchConfig) -> list[Stroke]:
