@@ -281,6 +281,14 @@ def skeleton_strokes(ink: np.ndarray, min_speck_px: int = 3) -> list[Stroke]:
     from scipy.ndimage import label
     from skimage.morphology import skeletonize
 
+    # Everything below is local: on the ink's bounding box with a margin of background it
+    # gives what it gives on the whole image, in a fraction of the pixels.
+    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+    if len(rows) == 0:
+        _check_line_drawing(ink, ink, np.zeros(0, dtype=np.int64))  # raises: no strokes
+    r0, c0 = max(int(rows[0]) - 2, 0), max(int(cols[0]) - 2, 0)
+    ink = ink[r0 : int(rows[-1]) + 3, c0 : int(cols[-1]) + 3]
+    shift = np.array([c0, r0], dtype=np.float64)
     lab, n = label(ink, structure=np.ones((3, 3)))
     sizes = np.bincount(lab.ravel(), minlength=n + 1)
     small = sizes <= min_speck_px
@@ -314,28 +322,46 @@ def skeleton_strokes(ink: np.ndarray, min_speck_px: int = 3) -> list[Stroke]:
         b_list.append(j[m])
     a = np.concatenate(a_list)
     b = np.concatenate(b_list)
-    pts = np.stack([cc + 0.5, rr + 0.5], axis=1).astype(np.float64)
+    pts = np.stack([cc + 0.5, rr + 0.5], axis=1).astype(np.float64) + shift
     deg = np.bincount(np.concatenate([a, b]), minlength=len(rr))
     # Spurs: short branches from a junction to a free end, left by thinning
     # thick or ragged strokes. Shorter than about one stroke width: dropped.
     spur = 1.5 * float(ink.sum()) / max(len(rr), 1) + 2.0
-    lines, closed = [], []
-    a_l, b_l, deg_l = a.tolist(), b.tolist(), deg.tolist()
-    for segs, fwd in chain(a, b):
-        nodes = [a_l[s] if f else b_l[s] for s, f in zip(segs, fwd)]
-        nodes.append(b_l[segs[-1]] if fwd[-1] else a_l[segs[-1]])
-        d0, d1 = deg_l[nodes[0]], deg_l[nodes[-1]]
-        q = pts[nodes]
-        if ((d0 == 1 and d1 >= 3) or (d1 == 1 and d0 >= 3)) and stroke_length(q) < spur:
-            continue
-        lines.append(q)
-        closed.append(nodes[0] == nodes[-1])
+    lines, closed = _chained_lines(a, b, deg, pts, spur)
     # soften the pixel staircase of the skeleton (lines of 5 points or more)
     strokes = [Stroke(q, "user") for q in smooth_polylines(lines, closed, 1.0, min_points=5)]
     # Isolated single skeleton pixels (dots) become one-point strokes.
     lonely = np.flatnonzero(deg == 0)
     strokes.extend(Stroke(pts[[i]], "user") for i in lonely.tolist())
     return strokes
+
+
+def _chained_lines(a: np.ndarray, b: np.ndarray, deg: np.ndarray, pts: np.ndarray,
+                   spur: float) -> tuple[list[np.ndarray], list[bool]]:
+    """The skeleton's edges (a[k], b[k]) chained into polylines of ``pts`` (n, 2), less the
+    spurs (a free end to a junction, shorter than ``spur`` px): their points and whether
+    each is closed. The chains' nodes, lengths and end degrees in one numpy pass."""
+    chains = chain(a, b)
+    if not chains:
+        return [], []
+    seg = np.fromiter((s for segs, _ in chains for s in segs), dtype=np.int64)
+    fwd = np.fromiter((f for _, fw in chains for f in fw), dtype=bool, count=len(seg))
+    n_seg = np.array([len(segs) for segs, _ in chains])
+    last = np.cumsum(n_seg) - 1
+    start_node = np.where(fwd, a[seg], b[seg])
+    end_node = np.where(fwd[last], b[seg[last]], a[seg[last]])
+    nodes = np.insert(start_node, last + 1, end_node)  # each chain's nodes, its end node last
+    n_pts = n_seg + 1
+    first = np.cumsum(n_pts) - n_pts
+    q = pts[nodes]
+    step = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    length = np.add.reduceat(np.append(step, 0.0), first) - np.append(step, 0.0)[first + n_pts - 1]
+    d0, d1 = deg[nodes[first]], deg[nodes[first + n_pts - 1]]
+    is_spur = (((d0 == 1) & (d1 >= 3)) | ((d1 == 1) & (d0 >= 3))) & (length < spur)
+    is_closed = nodes[first] == nodes[first + n_pts - 1]
+    keep = np.flatnonzero(~is_spur).tolist()
+    f_l, n_l = first.tolist(), n_pts.tolist()
+    return [q[f_l[i] : f_l[i] + n_l[i]] for i in keep], is_closed[keep].tolist()
 
 
 def smooth_polylines(lines: list[np.ndarray], closed: list[bool], sigma: float, min_points: int = 1) -> list[np.ndarray]:
