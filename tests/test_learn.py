@@ -171,6 +171,39 @@ def test_saved_model_gives_the_same_outputs(trained, learn_store, tmp_path):
         GarmentModel.load(tmp_path / "nothing")
 
 
+def test_numpy_networks_answer_what_torch_answers_and_follow_the_weights(trained, learn_store):
+    """The sketch query's networks run as numpy (garment_ops.learn.frozen): the same latent
+    codes and drapes as torch's eval forward to float32 rounding, on this model's own
+    layers (BatchNorm, dropout, the linear path, the HOG's whitening); a weight written in
+    place is seen at the next query, and a module in training mode is left to torch."""
+    import torch
+
+    _, idx, res, _ = trained
+    m = res.model
+    te = read_samples(learn_store, "skirt", idx.test)
+    x = m.sketch_inputs(te.sketches[:, 0])
+    want = m._run(m.net.sketch_latent, x)
+    got = m.encode_features(x)
+    assert m._numpy_nets() is not None and got.dtype == np.float32
+    assert np.abs(got - want).max() <= 1e-5 * np.abs(want).max()
+    pm = m._run(lambda z: m.net.l2m(z), want)
+    assert np.abs(m.m_to_verts(pm) - np.stack([p.verts for p in m.decode(want)])).max() < 1e-6  # metres
+    w = m.net.s2l.linear.weight
+    with torch.no_grad():
+        w.add_(0.05)
+        try:
+            moved = m.encode_features(x)
+            assert np.abs(moved - m._run(m.net.sketch_latent, x)).max() <= 1e-5 * np.abs(moved).max()
+            assert np.abs(moved - got).max() > 1e-3
+        finally:
+            w.sub_(0.05)
+    m.net.train()
+    try:
+        assert m._numpy_nets() is None
+    finally:
+        m.net.eval()
+
+
 def test_evaluation_table_has_every_cell_and_the_baselines(trained, learn_store):
     _, idx, res, _ = trained
     te = read_samples(learn_store, "skirt", idx.test)

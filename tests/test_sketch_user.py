@@ -175,13 +175,35 @@ def test_a_very_large_scan_with_thin_lines(rendered):
     assert max(chamfer(img, ref)) < 1.5
 
 
+def _drift(out: np.ndarray, ref: np.ndarray) -> tuple[float, float, float, float]:
+    """How far a normalised sketch ``out`` is from ``ref`` (both (S, S), white = 1): the
+    fraction of pixels that differ, the largest difference, the change of the total ink
+    (relative) and of the HOG descriptor (the model's input; L2, relative)."""
+    from garment_ops.learn.features import hog_features
+
+    d = np.abs(out - ref)
+    h = hog_features(np.stack([ref, out]))
+    ink = abs(float((1 - out).sum()) / float((1 - ref).sum()) - 1)
+    return float(np.mean(d > 0)), float(d.max()), ink, float(np.linalg.norm(h[1] - h[0]) / np.linalg.norm(h[0]))
+
+
+DRIFT = (0.005, 64 / 255, 0.01, 0.15)
+"""The stated tolerance of the normalisation against PIL's own drawing of round joints (as
+it was until the joints were stamped in one numpy pass): at most 0.5 % of the pixels
+differ, none by more than 64/255 (4 of a pixel's 16 supersampled pixels), the total ink
+within 1 %, the HOG within 15 % (relative L2). Measured on the 13 drawings below: 0.24 %,
+48/255, 0.55 %, 8 %; on 16 real skirts and 16 shirts the served models' answers moved by
+0.7 mm (median of the mean vertex distance; 1.6 mm at most, 4.7 mm the farthest vertex),
+against ~70 mm between two neighbouring sketches (benchmarks/bench_sketch_query.py)."""
+
+
 def test_normalisation_gives_what_it_gave_before_it_was_vectorised():
     """13 drawings: the five pen-and-paper styles above, the photographed page, and real
     drapes of a re-sketched store drawn at 512 px as the UI's canvas sends them (grey PNG,
     opaque RGBA, strokes on a transparent canvas; canvas scale and fit). Their outputs
-    from before the vectorisation (main 08598e2, tests/data/sketch/make_normalize_golden.py)
-    are met pixel for pixel today; allowed: 0.1 % of the pixels off by 1/255 at most (the
-    background fit's least squares may round differently on another BLAS)."""
+    from before the vectorisation (main 08598e2, tests/data/sketch/make_normalize_golden.py,
+    PIL's pie-slice joints) are met within :data:`DRIFT`; the drift is not nothing (the
+    joints are PIL's disks now) and a drawing that changed is caught."""
     import json
     from pathlib import Path
 
@@ -195,9 +217,32 @@ def test_normalisation_gives_what_it_gave_before_it_was_vectorised():
         out = normalize_user_sketch(open_image_bytes(z[f"input_{i}"].tobytes()), SketchConfig(**kw.get("config", {})),
                                     max_side=kw.get("max_side", 2048), fit=kw.get("fit", False))
         ref = z[f"output_{i}"].astype(np.float32) / 255
-        d = np.abs(out - ref)
         assert ref.min() < 0.5 and out.shape == ref.shape, m["name"]  # a drawing, not a blank page
-        assert np.mean(d > 0) <= 1e-3 and d.max() <= 1.01 / 255, (m["name"], np.mean(d > 0), d.max())
+        drift = _drift(out, ref)
+        assert all(x <= tol for x, tol in zip(drift, DRIFT)), (m["name"], drift)
+        if i == 0:  # the check can fail: one stroke pixel less is beyond it
+            r, c = np.argwhere(out < 0.5)[len(np.argwhere(out < 0.5)) // 2]
+            worse = out.copy()
+            worse[r - 2 : r + 3, c - 2 : c + 3] = 1.0
+            assert not all(x <= tol for x, tol in zip(_drift(worse, ref), DRIFT))
+
+
+def test_stamped_joints_draw_what_pil_draws_within_the_tolerance(rendered):
+    """draw_polylines (the normalisation's drawer) against draw_strokes (PIL's round joints,
+    the renderer's drawer) on the same strokes: a drape's, the five styles' skeletons; the
+    segments and end caps are PIL's own, only the joints differ."""
+    from garment_ops.sketch.strokes import draw_polylines, draw_strokes
+    from garment_ops.sketch.user import canvas_strokes, ink_map, skeleton_strokes
+
+    sets = [rendered[1]]
+    for style in STYLES.values():
+        strength = ink_map(hand_drawn(sets[0], **style))
+        sets.append(canvas_strokes(skeleton_strokes(strength > 0.3), strength.shape, 1, CFG))
+    for strokes in sets:
+        ref, out = draw_strokes(strokes, CFG), draw_polylines(strokes, CFG)
+        drift = _drift(out, ref)
+        assert all(x <= tol for x, tol in zip(drift, DRIFT)), drift
+        assert drift[0] > 0  # the joints are not PIL's: a drift to bound, not zero
 
 
 def test_all_strokes_smoothed_at_once_equal_scipy_one_by_one():

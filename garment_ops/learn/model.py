@@ -237,6 +237,19 @@ class Prediction:
     """(K,) the latent code."""
 
 
+def _whitened_then(s2l, mean: np.ndarray, proj: np.ndarray):
+    """x (n, 6084) float32 HOG -> s2l((x - mean) @ proj), reading only the rows of
+    ``proj`` (6084, d) where some x is not 0: a line drawing's HOG is ~90 % zeros, and
+    streaming the whole 9 MB projection from memory is most of a query's network time."""
+    offset = mean @ proj
+
+    def run(x):
+        nz = np.flatnonzero(np.any(x != 0, axis=0))
+        return s2l(x[:, nz] @ proj[nz] - offset)
+
+    return run
+
+
 class GarmentModel:
     """The shared shape space of one garment type: PCA, normalisation, networks, template.
 
@@ -266,6 +279,7 @@ class GarmentModel:
         self._pca_mean = torch.tensor(np.array(pca.mean, np.float32))
         self._pca_comp = torch.tensor(np.array(pca.components, np.float32))
         self.net.eval()
+        self._frozen: tuple | None = None  # (weights' version, numpy networks, tensors): _numpy_nets
         self.style_maps: dict = {}
         """Closed-form style metrics by space ({"params"|"mesh": :class:`~.stylemap.StyleMap`}): fitted at the
         end of training or by ``python -m workflows.style_map``; empty for older models."""
@@ -321,8 +335,37 @@ class GarmentModel:
             out = fn(*[torch.as_tensor(np.asarray(a, np.float32)) for a in arrays])
         return [o.numpy() for o in out] if isinstance(out, tuple) else out.numpy()
 
+    def _numpy_nets(self) -> dict | None:
+        """The eval-mode networks the sketch query runs as numpy functions (:mod:`.frozen`:
+        ~0.2 ms instead of torch's ~2 ms for one row), rebuilt whenever a weight changed;
+        None while the module trains or where a layer has no numpy twin (the CNN)."""
+        if self.net.training or any(c.training for c in self.net.children()):
+            return None
+        from .frozen import NotFreezable, freeze, tensors_of, weights_version
+
+        tensors = self._frozen[2] if self._frozen is not None else tensors_of(self.net)
+        key = weights_version(tensors)
+        if self._frozen is None or self._frozen[0] != key:
+            nets = None
+            if self.net.cnn is None:
+                try:
+                    nets = {k: freeze(getattr(self.net, k)) for k in ("s2l", "l2p", "l2m")}
+                except NotFreezable:
+                    nets = None
+                if nets is not None and self.net.hog_proj is not None:
+                    mean = self.net.hog_mean.detach().cpu().numpy().astype(np.float32)
+                    proj = self.net.hog_proj.detach().cpu().numpy().astype(np.float32)
+                    nets["s2l"] = _whitened_then(nets["s2l"], mean, proj)
+            self._frozen = (key, nets, tensors)
+        return self._frozen[1]
+
     def _predictions(self, latent: np.ndarray) -> list[Prediction]:
-        p_unit, m = self._run(lambda z: (self.net.l2p(z), self.net.l2m(z)), latent)
+        nets = self._numpy_nets()
+        if nets is not None:
+            z = np.asarray(latent, np.float32)
+            p_unit, m = nets["l2p"](z), nets["l2m"](z)
+        else:
+            p_unit, m = self._run(lambda z: (self.net.l2p(z), self.net.l2m(z)), latent)
         verts = self.m_to_verts(m)
         g, mat, b = self.space.denormalise(p_unit)
         gn = [s["name"] for s in self.space.param_specs]
@@ -338,6 +381,9 @@ class GarmentModel:
     def encode_features(self, x: np.ndarray) -> np.ndarray:
         """What :meth:`sketch_inputs` made of n sketches (HOG (n, 6084) or CNN images) ->
         (n, K) latent codes: the sketch encoder alone."""
+        nets = self._numpy_nets()
+        if nets is not None:
+            return nets["s2l"](np.asarray(x, np.float32))
         return self._run(self.net.sketch_latent, x)
 
     def encode_params(self, params, material, betas) -> np.ndarray:
