@@ -188,7 +188,7 @@ def test_numpy_networks_answer_what_torch_answers_and_follow_the_weights(trained
     assert np.abs(got - want).max() <= 1e-5 * np.abs(want).max()
     pm = m._run(lambda z: m.net.l2m(z), want)
     assert np.abs(m.m_to_verts(pm) - np.stack([p.verts for p in m.decode(want)])).max() < 1e-6  # metres
-    w = m.net.s2l.linear.weight
+    w = next(m.net.s2l.parameters())  # the first Linear's weight
     with torch.no_grad():
         w.add_(0.05)
         try:
