@@ -9,7 +9,7 @@ import numpy as np
 from garment_ops.errors import GarmentError
 from garment_ops.limits import MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS
 
-__all__ = ["SketchImageError", "to_uint8", "save_png", "load_png", "open_image", "open_image_bytes"]
+__all__ = ["SketchImageError", "grey_png_bytes", "to_uint8", "save_png", "load_png", "open_image", "open_image_bytes"]
 
 
 class SketchImageError(GarmentError):
@@ -36,6 +36,27 @@ def save_png(img: np.ndarray, path: str | Path) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(to_uint8(a), mode="L").save(path, format="PNG")
     return path
+
+
+def grey_png_bytes(img: np.ndarray, level: int = 1) -> bytes:
+    """A (h, w) uint8 greyscale image as a PNG file's bytes: lossless, rows unfiltered and
+    deflated at zlib ``level``. A sketch is mostly white rows, which deflate well without
+    PNG's row filters; PIL's encoder spends ~4x the time on them for the same size."""
+    import struct
+    import zlib
+
+    a = np.asarray(img)
+    if a.ndim != 2 or a.dtype != np.uint8 or a.size == 0:
+        raise GarmentError(f"a greyscale PNG needs a non-empty (h, w) uint8 image, got {a.shape} {a.dtype}")
+    h, w = a.shape
+    raw = np.zeros((h, w + 1), np.uint8)  # each row: filter type 0 (none), then its pixels
+    raw[:, 1:] = a
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(raw.tobytes(), level)) + chunk(b"IEND", b""))
 
 
 def open_image(path: str | Path):

@@ -356,12 +356,18 @@ def _on_body(m: Loaded, verts: np.ndarray, betas) -> tuple[np.ndarray, dict]:
 
 
 def _png_base64(img: np.ndarray) -> str:
+    """(h, w) uint8 grey -> base64 of a lossless PNG (:func:`grey_png_bytes`; any other
+    array through PIL)."""
+    from garment_ops.sketch.io import grey_png_bytes
+
+    if img.ndim == 2 and img.dtype == np.uint8:
+        return base64.b64encode(grey_png_bytes(img)).decode("ascii")
     import io
 
     from PIL import Image
 
     buf = io.BytesIO()
-    Image.fromarray(img).save(buf, format="PNG", compress_level=1)  # lossless all the same; 6 costs 4x the time
+    Image.fromarray(img).save(buf, format="PNG", compress_level=1)
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
