@@ -258,3 +258,23 @@ def test_all_strokes_smoothed_at_once_equal_scipy_one_by_one():
         for q, c, g in zip(lines, closed, got):
             want = q if len(q) < 5 else gaussian_filter1d(q, sigma, axis=0, mode="wrap" if c else "nearest")
             assert np.array_equal(g, want)
+
+
+def test_grey_png_bytes_is_a_lossless_png_of_pils_size(rendered):
+    """The service's answer PNG (our own encoder): PIL decodes it to the same pixels, a
+    sketch's file is no larger than PIL's at the service's former compress_level 1 (+10 %),
+    a noisy image too; a colour or float array is one clear error."""
+    from garment_ops.errors import GarmentError
+    from garment_ops.sketch.io import grey_png_bytes, to_uint8
+
+    noisy = np.random.default_rng(0).integers(0, 256, (37, 53), dtype=np.uint8)
+    for img in (to_uint8(rendered[0]), noisy):
+        data = grey_png_bytes(img)
+        back = Image.open(io.BytesIO(data))
+        assert back.mode == "L" and np.array_equal(np.asarray(back), img)
+        buf = io.BytesIO()
+        Image.fromarray(img).save(buf, format="PNG", compress_level=1)
+        assert len(data) <= 1.1 * len(buf.getvalue())
+    for bad in (np.zeros((4, 4, 3), np.uint8), np.zeros((4, 4)), np.zeros((0, 4), np.uint8)):
+        with pytest.raises(GarmentError, match="greyscale PNG"):
+            grey_png_bytes(bad)
