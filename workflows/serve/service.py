@@ -1,6 +1,7 @@
 """What the endpoints do, in plain Python (no HTTP): models in, JSON-ready dicts out."""
 
 import base64
+import functools
 import os
 import threading
 from dataclasses import dataclass
@@ -371,12 +372,15 @@ def _png_base64(img: np.ndarray) -> str:
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
-def _specs(kind: str) -> list:
+@functools.lru_cache(maxsize=None)
+def _specs(kind: str) -> tuple:
+    """The ParamSpecs of a garment type's parameters, or of "material" (a few per query:
+    built once per kind)."""
     from garment_ops.patterns import params as P
     from garment_ops.patterns.material import Material
     from garment_ops.patterns.sample import garment
 
-    return list(P.specs(Material if kind == "material" else garment(kind).params_cls))
+    return tuple(P.specs(Material if kind == "material" else garment(kind).params_cls))
 
 
 def _units(t: str) -> dict:
