@@ -278,3 +278,21 @@ def test_grey_png_bytes_is_a_lossless_png_of_pils_size(rendered):
     for bad in (np.zeros((4, 4, 3), np.uint8), np.zeros((4, 4)), np.zeros((0, 4), np.uint8)):
         with pytest.raises(GarmentError, match="greyscale PNG"):
             grey_png_bytes(bad)
+
+
+def test_no_ink_square_means_no_pixel_that_deep_in_the_ink():
+    """The line-drawing check skips the distance transform when no square of ink of side
+    2 floor(r / sqrt 2) + 1 exists: then no pixel is farther than r from the background."""
+    from scipy.ndimage import binary_dilation, distance_transform_edt
+
+    from garment_ops.sketch.user import _has_ink_square
+
+    rng = np.random.default_rng(2)
+    for k in range(40):
+        ink = binary_dilation(rng.random((60, 70)) < 0.02, iterations=int(rng.integers(0, 6)))
+        ink[0], ink[-1], ink[:, 0], ink[:, -1] = False, False, False, False
+        deepest = float(distance_transform_edt(ink).max())
+        for r in (1.0, 2.5, 4.0, 7.0):
+            if not _has_ink_square(ink, 2 * int(r / np.sqrt(2)) + 1):
+                assert deepest <= r
+        assert _has_ink_square(ink, 2 * int(deepest / np.sqrt(2) - 1e-9) + 1) or deepest < np.sqrt(2)

@@ -14,6 +14,7 @@ raises :class:`~garment_ops.sketch.io.SketchImageError`.
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -246,19 +247,35 @@ def _check_line_drawing(ink: np.ndarray, skel: np.ndarray, sizes: np.ndarray) ->
     # a few per cent for line drawings, tens of per cent for filled shapes.
     from scipy.ndimage import distance_transform_edt
 
-    rr, cc = np.nonzero(ink)
-    extent = float(np.hypot(np.ptp(rr) + 1, np.ptp(cc) + 1))
+    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+    r0, r1, c0, c1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+    extent = float(np.hypot(r1 - r0, c1 - c0))
     # the distance transform of the ink's bounding box (one background pixel round it) is
     # the whole image's there: everything outside is background
-    r0, r1, c0, c1 = rr.min(), rr.max() + 1, cc.min(), cc.max() + 1
     box = np.zeros((r1 - r0 + 2, c1 - c0 + 2), dtype=bool)
     box[1:-1, 1:-1] = ink[r0:r1, c0:c1]
+    if not _has_ink_square(box, 2 * int(0.5 * MAX_WIDTH_FRACTION * extent / np.sqrt(2)) + 1):
+        return  # no pixel is that far inside the ink: the strokes are narrower than the limit
     width = 2.0 * float(np.median(distance_transform_edt(box)[1:-1, 1:-1][skel[r0:r1, c0:c1]]))
     if width > MAX_WIDTH_FRACTION * extent:
         raise SketchImageError(
             "this looks like a filled shape or a photo, not a line drawing "
             f"(strokes {width:.0f} px wide on a drawing {extent:.0f} px across)"
         )
+
+
+def _has_ink_square(ink: np.ndarray, side: int) -> bool:
+    """Whether ``ink`` (h, w) bool holds a ``side`` x ``side`` square of ink pixels (a
+    summed-area table). A pixel more than r px from the background (Euclidean, as the
+    distance transform measures) is the centre of such a square of side
+    2 floor(r / sqrt 2) + 1, so without one no pixel is that deep inside the ink."""
+    h, w = ink.shape
+    if side > min(h, w):
+        return False
+    sat = np.zeros((h + 1, w + 1), dtype=np.int32)
+    np.cumsum(np.cumsum(ink, axis=0, dtype=np.int32), axis=1, out=sat[1:, 1:])
+    win = sat[side:, side:] - sat[:-side, side:] - sat[side:, :-side] + sat[:-side, :-side]
+    return bool((win == side * side).any())
 
 
 def _reduce_keep_ink(ink: np.ndarray) -> tuple[np.ndarray, int]:
@@ -344,8 +361,8 @@ def _chained_lines(a: np.ndarray, b: np.ndarray, deg: np.ndarray, pts: np.ndarra
     chains = chain(a, b)
     if not chains:
         return [], []
-    seg = np.fromiter((s for segs, _ in chains for s in segs), dtype=np.int64)
-    fwd = np.fromiter((f for _, fw in chains for f in fw), dtype=bool, count=len(seg))
+    seg = np.array(list(itertools.chain.from_iterable(segs for segs, _ in chains)), dtype=np.int64)
+    fwd = np.array(list(itertools.chain.from_iterable(fw for _, fw in chains)), dtype=bool)
     n_seg = np.array([len(segs) for segs, _ in chains])
     last = np.cumsum(n_seg) - 1
     start_node = np.where(fwd, a[seg], b[seg])
