@@ -125,3 +125,38 @@ def test_the_penetration_depth_is_the_simulators():
     from garment_ops.learn.contact import INSIDE_DEPTH_M
 
     assert INSIDE_DEPTH_M == Tolerances().inside_depth_m
+
+
+def test_a_new_body_reuses_a_spare_bvh_and_answers_as_a_fresh_build():
+    """Once the cache of 32 body surfaces evicts, a new body's surface refits the BVH of a
+    surface nobody holds any more instead of building one (~0.1 ms against ~2.5 ms: every
+    sketch predicts its own body); its queries equal a freshly built surface's to float32
+    rounding (1.5 um measured), inside and outside the body."""
+    import gc
+
+    from garment_ops.body import collision_proxy
+    from garment_ops.learn import contact as C
+
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        C.body_surface(rng.uniform(-1, 1, 10))
+    C._surface_of.cache_clear()
+    gc.collect()
+    before = sum(len(p) for p in C._SPARES.values())
+    assert before > 0  # the cleared cache's surfaces are spare now
+    b = rng.uniform(-1, 1, 10)
+    reused = C.body_surface(b)
+    assert sum(len(p) for p in C._SPARES.values()) == before - 1
+    v, f = collision_proxy(make_body(np.round(b, 6)))
+    with C._SPARES_LOCK:  # a fresh build: no spare to take
+        saved = dict(C._SPARES)
+        C._SPARES.clear()
+    try:
+        fresh = C.CollisionSurface(v, f)
+    finally:
+        with C._SPARES_LOCK:
+            C._SPARES.update(saved)
+    p = rng.uniform([-0.5, -0.3, 0.0], [0.5, 0.3, 1.8], (4000, 3))
+    for got, want in zip(reused.query(p, 0.054), fresh.query(p, 0.054)):
+        assert np.abs(got - want).max() < 1e-5
+    assert (reused.query(p, 0.054)[0] < 0).sum() > 100  # points inside the body too

@@ -31,6 +31,8 @@ Pure: numpy, scipy and warp (CPU); nothing imports Ray or MLflow.
 from __future__ import annotations
 
 import functools
+import threading
+import weakref
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -96,8 +98,20 @@ class CollisionSurface:
         self.verts = np.ascontiguousarray(verts, np.float32)
         self.faces = np.ascontiguousarray(faces, np.int32)
         self._centre_y = float(0.5 * (self.verts[:, 1].min() + self.verts[:, 1].max()))
-        self._points = wp.array(self.verts, dtype=wp.vec3, device="cpu")
-        self._mesh = wp.Mesh(points=self._points, indices=wp.array(self.faces.reshape(-1), dtype=wp.int32, device="cpu"))
+        key = (len(self.verts), self.faces.tobytes())
+        spare = _take_spare(key)
+        if spare is not None:
+            # a BVH of the same triangles, no longer used: refitted to these points (~0.1 ms;
+            # building one costs ~2.5 ms, most of a new body's surface). The tree's bounds
+            # are recomputed, so every query is as exact as on a fresh build.
+            self._points, self._mesh = spare
+            self._points.assign(self.verts)
+            self._mesh.refit()
+        else:
+            self._points = wp.array(self.verts, dtype=wp.vec3, device="cpu")
+            self._mesh = wp.Mesh(points=self._points, indices=wp.array(self.faces.reshape(-1), dtype=wp.int32, device="cpu"))
+        # when this surface is gone (no caller holds it), its BVH is spare for the next body
+        weakref.finalize(self, _give_spare, key, self._points, self._mesh)
 
     def query(self, points: np.ndarray, max_dist: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Signed distance (p,) metres (negative inside; ``max_dist`` when farther), and the
@@ -117,6 +131,25 @@ class CollisionSurface:
                   outputs=[dist, normal, offset], device="cpu")
         return (dist.numpy().astype(np.float64), normal.numpy().astype(np.float64),
                 offset.numpy().astype(np.float64))
+
+
+_SPARES: dict[tuple, list] = {}
+_SPARES_LOCK = threading.Lock()
+_MAX_SPARES = 4
+"""Per (vertex count, faces): warp meshes of surfaces nobody holds any more, at most this many."""
+
+
+def _take_spare(key: tuple):
+    with _SPARES_LOCK:
+        pool = _SPARES.get(key)
+        return pool.pop() if pool else None
+
+
+def _give_spare(key: tuple, points, mesh) -> None:
+    with _SPARES_LOCK:
+        pool = _SPARES.setdefault(key, [])
+        if len(pool) < _MAX_SPARES:
+            pool.append((points, mesh))
 
 
 def _quiet_warp() -> None:
