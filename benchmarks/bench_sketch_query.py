@@ -6,9 +6,11 @@ same command (issue 21: <= 10 ms CPU a query on the 2-core machine).
 
 Each revision runs in its own worker process (PYTHONPATH = that checkout), the workers
 taking turns (``--rounds``), on the same uploads bench_serve sends (the store's drapes
-drawn at 512 px). A worker times, per upload, ``normalize_user_sketch`` alone and the whole
-query (PNG decode, ``DesignService.sketch``, orjson of the answer): this thread's CPU and
-wall apart, median and p95 over all uploads and repeats. It also writes what the model
+drawn at 512 px). A worker starts as a running service is (networks warm, the cache of body
+surfaces full of other bodies) and times the whole query (PNG decode, ``DesignService.sketch``,
+orjson of the answer) of each upload the first time (a new drawing: its predicted body is new to
+the surface cache) and again (``--repeats`` passes: its surface cached), and
+``normalize_user_sketch`` alone: this thread's CPU and wall apart, median and p95. It also writes what the model
 answered for each upload, so the table ends with how far this checkout's answers are from
 the baseline's (mean and largest vertex distance, mm).
 """
@@ -45,27 +47,37 @@ def worker(a) -> int:
     m = svc.models.get(a.type)
     cfg, side = m.model.sketch_config(), 2 * m.model.sketch_px
     pngs = BS.sketches(a.store, a.type, a.uploads)
-    norm, whole = {"cpu": [], "wall": []}, {"cpu": [], "wall": []}
+    # a running service's state: the networks warm, the cache of body surfaces full of
+    # other bodies (so each upload's first query meets a new body, as a new drawing does)
+    from garment_ops.learn.contact import body_surface
+
+    svc.sketch(a.type, open_image_bytes(BS.sketches(a.store, a.type, a.uploads + 1)[-1], "the sketch"))
+    for b in np.random.default_rng(0).uniform(-1, 1, (40, 10)):
+        body_surface(b)
+    norm, whole, new = {"cpu": [], "wall": []}, {"cpu": [], "wall": []}, {"cpu": [], "wall": []}
     verts = []
     for rep in range(a.repeats + 1):
         for k, png in enumerate(pngs):
             c0, t0 = time.thread_time(), time.perf_counter()
-            normalize_user_sketch(open_image_bytes(png, "the sketch"), cfg, max_side=side)
-            c1, t1 = time.thread_time(), time.perf_counter()
             out, _ = svc.sketch(a.type, open_image_bytes(png, "the sketch"))
             orjson.dumps(out, option=orjson.OPT_SERIALIZE_NUMPY)
+            c1, t1 = time.thread_time(), time.perf_counter()
+            normalize_user_sketch(open_image_bytes(png, "the sketch"), cfg, max_side=side)
             c2, t2 = time.thread_time(), time.perf_counter()
-            if rep == 0:  # the first pass warms caches and the networks
+            if rep == 0:  # each upload's first query: a body the surface cache has not seen
                 verts.append(np.asarray(out["mesh"]["vertices"], np.float64).reshape(-1, 3))
+                new["cpu"].append(c1 - c0)
+                new["wall"].append(t1 - t0)
                 continue
-            norm["cpu"].append(c1 - c0)
-            norm["wall"].append(t1 - t0)
-            whole["cpu"].append(c2 - c1)
-            whole["wall"].append(t2 - t1)
+            whole["cpu"].append(c1 - c0)
+            whole["wall"].append(t1 - t0)
+            norm["cpu"].append(c2 - c1)
+            norm["wall"].append(t2 - t1)
     svc.close()
     np.save(a.answers, np.stack(verts))
     ms = lambda v, q: 1e3 * float(np.percentile(v, q))  # noqa: E731
-    print(json.dumps({f"{part} {kind} {stat}": ms(d[kind], q) for part, d in (("normalise", norm), ("query", whole))
+    parts = (("normalise", norm), ("query, new drawing", new), ("query, again", whole))
+    print(json.dumps({f"{part} {kind} {stat}": ms(d[kind], q) for part, d in parts
                       for kind in ("cpu", "wall") for stat, q in (("p50", 50), ("p95", 95))}))
     return 0
 
@@ -108,10 +120,10 @@ def main() -> int:
         print(f"one {a.type} sketch query in process, ms (median over {a.rounds} workers of each worker's p50 / p95 "
               f"over {a.uploads} uploads x {a.repeats}); 1-min load average {min(load):.1f}..{max(load):.1f} "
               f"on {os.cpu_count()} cores")
-        print(f"  {'':<22}" + "".join(f"{name:>18}" for name, _ in revs) + ("   ratio" if base else ""))
+        print(f"  {'':<30}" + "".join(f"{name:>18}" for name, _ in revs) + ("   ratio" if base else ""))
         for k in keys:
             vals = [float(np.median([w[k] for w in rows[name]])) for name, _ in revs]
-            print(f"  {k:<22}" + "".join(f"{v:18.2f}" for v in vals)
+            print(f"  {k:<30}" + "".join(f"{v:18.2f}" for v in vals)
                   + (f"   {vals[0] / vals[1]:5.2f}" if base and vals[1] else ""))
         if base:
             va, vb = np.load(Path(tmp) / "0-this.npy"), np.load(Path(tmp) / f"0-{revs[1][0][:4]}.npy")
