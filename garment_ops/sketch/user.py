@@ -14,6 +14,7 @@ raises :class:`~garment_ops.sketch.io.SketchImageError`.
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,7 @@ import numpy as np
 from .config import SketchConfig
 from .contours import chain
 from .io import SketchImageError, open_image
-from .strokes import Stroke, draw_strokes, fit_strokes, stroke_length
+from .strokes import Stroke, draw_polylines, fit_strokes, stroke_length
 
 __all__ = ["canvas_strokes", "ink_map", "normalize_user_sketch", "skeleton_strokes", "smooth_polylines"]
 
@@ -139,22 +140,24 @@ def _background_field(rgb: np.ndarray, strength: np.ndarray) -> np.ndarray | Non
 
     Fitted on every ``step``-th pixel of every ``step``-th row (about 96 x 96 samples), by
     least squares through the normal equations (6 unknowns per channel), twice, keeping
-    the samples within 4 median absolute residuals of the first fit."""
+    the samples within 4 median absolute residuals of the first fit. The samples lie on
+    a grid, so the normal equations are sums of u^a v^b over the kept samples: moments
+    of the (rows, cols) keep mask between powers of v and of u, two small matrix
+    products instead of a (samples, 6) basis."""
     h, w, c = rgb.shape
     step = max(1, int(max(h, w) // 96))
-    sub_rgb = rgb[::step, ::step].reshape(-1, c)
-    sub_s = strength[::step, ::step].ravel()
+    sub = rgb[::step, ::step]
+    sub_s = strength[::step, ::step]
     uu = (np.arange(0, w, step) / max(w - 1, 1)) * 2 - 1
     vv = (np.arange(0, h, step) / max(h - 1, 1)) * 2 - 1
-    u = np.broadcast_to(uu[None, :], (len(vv), len(uu))).ravel()
-    v = np.broadcast_to(vv[:, None], (len(vv), len(uu))).ravel()
-    basis = np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], axis=1)
+    up = uu[None, :] ** np.arange(5)[:, None]  # (5, cols): u^0 .. u^4
+    vp = vv[None, :] ** np.arange(5)[:, None]  # (5, rows)
     keep = sub_s <= np.percentile(sub_s, 60)  # ink is at most a quarter of the page
     if keep.sum() < 20:
         return None
     for _ in range(2):
-        coef = _least_squares(basis[keep], sub_rgb[keep])
-        res = _channel_max_abs(sub_rgb - basis @ coef)
+        coef = _grid_least_squares(up, vp, keep, sub)
+        res = _channel_max_abs(sub - _quadratic(coef, uu, vv))
         mad = np.median(res[keep]) + 1e-3
         keep = res < 4.0 * mad + 0.02
         if keep.sum() < 20:
@@ -168,6 +171,37 @@ def _background_field(rgb: np.ndarray, strength: np.ndarray) -> np.ndarray | Non
         out[..., ch] = row[None, :] + ((k[2] + k[5] * vv) * vv).astype(np.float32)[:, None]
         out[..., ch] += (k[4] * vv).astype(np.float32)[:, None] * uu.astype(np.float32)[None, :]
     return out
+
+
+_POWERS = ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))
+"""(power of u, power of v) of the quadratic's six terms: 1, u, v, u^2, u v, v^2."""
+
+
+def _quadratic(coef: np.ndarray, uu: np.ndarray, vv: np.ndarray) -> np.ndarray:
+    """The quadratic of ``coef`` (6, c) on the grid ``vv`` (rows,) x ``uu`` (cols,):
+    (rows, cols, c) float64."""
+    u, v = uu[None, :, None], vv[:, None, None]
+    return coef[0] + coef[1] * u + coef[2] * v + coef[3] * (u * u) + coef[4] * (u * v) + coef[5] * (v * v)
+
+
+def _grid_least_squares(up: np.ndarray, vp: np.ndarray, keep: np.ndarray, sub: np.ndarray) -> np.ndarray:
+    """The quadratic (6, c) fitted by least squares to ``sub`` (rows, cols, c) where
+    ``keep`` (rows, cols) is set; ``up`` (5, cols), ``vp`` (5, rows): the powers 0..4 of
+    the grid's u and v. The same as :func:`_least_squares` on the kept samples' basis
+    (to rounding), which it falls back to when the samples do not pin the quadratic down."""
+    wk = keep.astype(np.float64)
+    m = vp @ wk @ up.T  # m[b, a] = sum of u^a v^b over the kept samples
+    g = np.array([[m[bi + bj, ai + aj] for aj, bj in _POWERS] for ai, bi in _POWERS])
+    rhs = np.empty((6, sub.shape[2]))
+    for ch in range(sub.shape[2]):
+        n = vp[:3] @ (wk * sub[..., ch]) @ up[:3].T
+        rhs[:, ch] = [n[b, a] for a, b in _POWERS]
+    if np.linalg.cond(g) < 1e8:
+        return np.linalg.solve(g, rhs)
+    u = np.broadcast_to(up[1][None, :], keep.shape)[keep]
+    v = np.broadcast_to(vp[1][:, None], keep.shape)[keep]
+    basis = np.stack([u ** a * v ** b for a, b in _POWERS], axis=1)
+    return _least_squares(basis, sub[keep])
 
 
 def _least_squares(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -213,19 +247,35 @@ def _check_line_drawing(ink: np.ndarray, skel: np.ndarray, sizes: np.ndarray) ->
     # a few per cent for line drawings, tens of per cent for filled shapes.
     from scipy.ndimage import distance_transform_edt
 
-    rr, cc = np.nonzero(ink)
-    extent = float(np.hypot(np.ptp(rr) + 1, np.ptp(cc) + 1))
+    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+    r0, r1, c0, c1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+    extent = float(np.hypot(r1 - r0, c1 - c0))
     # the distance transform of the ink's bounding box (one background pixel round it) is
     # the whole image's there: everything outside is background
-    r0, r1, c0, c1 = rr.min(), rr.max() + 1, cc.min(), cc.max() + 1
     box = np.zeros((r1 - r0 + 2, c1 - c0 + 2), dtype=bool)
     box[1:-1, 1:-1] = ink[r0:r1, c0:c1]
+    if not _has_ink_square(box, 2 * int(0.5 * MAX_WIDTH_FRACTION * extent / np.sqrt(2)) + 1):
+        return  # no pixel is that far inside the ink: the strokes are narrower than the limit
     width = 2.0 * float(np.median(distance_transform_edt(box)[1:-1, 1:-1][skel[r0:r1, c0:c1]]))
     if width > MAX_WIDTH_FRACTION * extent:
         raise SketchImageError(
             "this looks like a filled shape or a photo, not a line drawing "
             f"(strokes {width:.0f} px wide on a drawing {extent:.0f} px across)"
         )
+
+
+def _has_ink_square(ink: np.ndarray, side: int) -> bool:
+    """Whether ``ink`` (h, w) bool holds a ``side`` x ``side`` square of ink pixels (a
+    summed-area table). A pixel more than r px from the background (Euclidean, as the
+    distance transform measures) is the centre of such a square of side
+    2 floor(r / sqrt 2) + 1, so without one no pixel is that deep inside the ink."""
+    h, w = ink.shape
+    if side > min(h, w):
+        return False
+    sat = np.zeros((h + 1, w + 1), dtype=np.int32)
+    np.cumsum(np.cumsum(ink, axis=0, dtype=np.int32), axis=1, out=sat[1:, 1:])
+    win = sat[side:, side:] - sat[:-side, side:] - sat[side:, :-side] + sat[:-side, :-side]
+    return bool((win == side * side).any())
 
 
 def _reduce_keep_ink(ink: np.ndarray) -> tuple[np.ndarray, int]:
@@ -248,6 +298,14 @@ def skeleton_strokes(ink: np.ndarray, min_speck_px: int = 3) -> list[Stroke]:
     from scipy.ndimage import label
     from skimage.morphology import skeletonize
 
+    # Everything below is local: on the ink's bounding box with a margin of background it
+    # gives what it gives on the whole image, in a fraction of the pixels.
+    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+    if len(rows) == 0:
+        _check_line_drawing(ink, ink, np.zeros(0, dtype=np.int64))  # raises: no strokes
+    r0, c0 = max(int(rows[0]) - 2, 0), max(int(cols[0]) - 2, 0)
+    ink = ink[r0 : int(rows[-1]) + 3, c0 : int(cols[-1]) + 3]
+    shift = np.array([c0, r0], dtype=np.float64)
     lab, n = label(ink, structure=np.ones((3, 3)))
     sizes = np.bincount(lab.ravel(), minlength=n + 1)
     small = sizes <= min_speck_px
@@ -281,28 +339,46 @@ def skeleton_strokes(ink: np.ndarray, min_speck_px: int = 3) -> list[Stroke]:
         b_list.append(j[m])
     a = np.concatenate(a_list)
     b = np.concatenate(b_list)
-    pts = np.stack([cc + 0.5, rr + 0.5], axis=1).astype(np.float64)
+    pts = np.stack([cc + 0.5, rr + 0.5], axis=1).astype(np.float64) + shift
     deg = np.bincount(np.concatenate([a, b]), minlength=len(rr))
     # Spurs: short branches from a junction to a free end, left by thinning
     # thick or ragged strokes. Shorter than about one stroke width: dropped.
     spur = 1.5 * float(ink.sum()) / max(len(rr), 1) + 2.0
-    lines, closed = [], []
-    a_l, b_l, deg_l = a.tolist(), b.tolist(), deg.tolist()
-    for segs, fwd in chain(a, b):
-        nodes = [a_l[s] if f else b_l[s] for s, f in zip(segs, fwd)]
-        nodes.append(b_l[segs[-1]] if fwd[-1] else a_l[segs[-1]])
-        d0, d1 = deg_l[nodes[0]], deg_l[nodes[-1]]
-        q = pts[nodes]
-        if ((d0 == 1 and d1 >= 3) or (d1 == 1 and d0 >= 3)) and stroke_length(q) < spur:
-            continue
-        lines.append(q)
-        closed.append(nodes[0] == nodes[-1])
+    lines, closed = _chained_lines(a, b, deg, pts, spur)
     # soften the pixel staircase of the skeleton (lines of 5 points or more)
     strokes = [Stroke(q, "user") for q in smooth_polylines(lines, closed, 1.0, min_points=5)]
     # Isolated single skeleton pixels (dots) become one-point strokes.
     lonely = np.flatnonzero(deg == 0)
     strokes.extend(Stroke(pts[[i]], "user") for i in lonely.tolist())
     return strokes
+
+
+def _chained_lines(a: np.ndarray, b: np.ndarray, deg: np.ndarray, pts: np.ndarray,
+                   spur: float) -> tuple[list[np.ndarray], list[bool]]:
+    """The skeleton's edges (a[k], b[k]) chained into polylines of ``pts`` (n, 2), less the
+    spurs (a free end to a junction, shorter than ``spur`` px): their points and whether
+    each is closed. The chains' nodes, lengths and end degrees in one numpy pass."""
+    chains = chain(a, b)
+    if not chains:
+        return [], []
+    seg = np.array(list(itertools.chain.from_iterable(segs for segs, _ in chains)), dtype=np.int64)
+    fwd = np.array(list(itertools.chain.from_iterable(fw for _, fw in chains)), dtype=bool)
+    n_seg = np.array([len(segs) for segs, _ in chains])
+    last = np.cumsum(n_seg) - 1
+    start_node = np.where(fwd, a[seg], b[seg])
+    end_node = np.where(fwd[last], b[seg[last]], a[seg[last]])
+    nodes = np.insert(start_node, last + 1, end_node)  # each chain's nodes, its end node last
+    n_pts = n_seg + 1
+    first = np.cumsum(n_pts) - n_pts
+    q = pts[nodes]
+    step = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    length = np.add.reduceat(np.append(step, 0.0), first) - np.append(step, 0.0)[first + n_pts - 1]
+    d0, d1 = deg[nodes[first]], deg[nodes[first + n_pts - 1]]
+    is_spur = (((d0 == 1) & (d1 >= 3)) | ((d1 == 1) & (d0 >= 3))) & (length < spur)
+    is_closed = nodes[first] == nodes[first + n_pts - 1]
+    keep = np.flatnonzero(~is_spur).tolist()
+    f_l, n_l = first.tolist(), n_pts.tolist()
+    return [q[f_l[i] : f_l[i] + n_l[i]] for i in keep], is_closed[keep].tolist()
 
 
 def smooth_polylines(lines: list[np.ndarray], closed: list[bool], sigma: float, min_points: int = 1) -> list[np.ndarray]:
@@ -369,8 +445,8 @@ def normalize_user_sketch(image, config: SketchConfig = SketchConfig(), max_side
     if not strokes:
         raise SketchImageError("no strokes found: the image is empty")
     if fit or config.framing == "fit":
-        return draw_strokes(fit_strokes(strokes, config, y_up=False), config)
-    return draw_strokes(canvas_strokes(strokes, strength.shape, factor, config), config)
+        return draw_polylines(fit_strokes(strokes, config, y_up=False), config)
+    return draw_polylines(canvas_strokes(strokes, strength.shape, factor, config), config)
 
 
 def canvas_strokes(strokes: list[Stroke], shape: tuple[int, int], factor: int, config: SketchConfig) -> list[Stroke]:

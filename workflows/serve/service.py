@@ -1,6 +1,7 @@
 """What the endpoints do, in plain Python (no HTTP): models in, JSON-ready dicts out."""
 
 import base64
+import functools
 import os
 import threading
 from dataclasses import dataclass
@@ -356,21 +357,30 @@ def _on_body(m: Loaded, verts: np.ndarray, betas) -> tuple[np.ndarray, dict]:
 
 
 def _png_base64(img: np.ndarray) -> str:
+    """(h, w) uint8 grey -> base64 of a lossless PNG (:func:`grey_png_bytes`; any other
+    array through PIL)."""
+    from garment_ops.sketch.io import grey_png_bytes
+
+    if img.ndim == 2 and img.dtype == np.uint8:
+        return base64.b64encode(grey_png_bytes(img)).decode("ascii")
     import io
 
     from PIL import Image
 
     buf = io.BytesIO()
-    Image.fromarray(img).save(buf, format="PNG", compress_level=1)  # lossless all the same; 6 costs 4x the time
+    Image.fromarray(img).save(buf, format="PNG", compress_level=1)
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
-def _specs(kind: str) -> list:
+@functools.lru_cache(maxsize=None)
+def _specs(kind: str) -> tuple:
+    """The ParamSpecs of a garment type's parameters, or of "material" (a few per query:
+    built once per kind)."""
     from garment_ops.patterns import params as P
     from garment_ops.patterns.material import Material
     from garment_ops.patterns.sample import garment
 
-    return list(P.specs(Material if kind == "material" else garment(kind).params_cls))
+    return tuple(P.specs(Material if kind == "material" else garment(kind).params_cls))
 
 
 def _units(t: str) -> dict:
