@@ -38,6 +38,10 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_STORE = REPO.parent / "shared" / "datasets" / "train-v1.zarr"
+BODIES_SEEN = 8
+"""The drape load's designs stand on this many bodies (a designer varies the garment on a few
+bodies): each body's collision surface is built once (garment_ops.learn.contact caches 32).
+``drape-newbody`` sends a body never seen before with every request instead."""
 
 
 def sketches(store: str, garment_type: str, n: int, size: int = 512) -> list[bytes]:
@@ -152,12 +156,14 @@ def in_process_sketch_ms(service, garment_type: str, pngs: list[bytes]) -> tuple
     return 1e3 * float(np.median(cpu)), 1e3 * float(np.median(wall))
 
 
-def start_service(uri: str, port: int, replicas: str = "1", alias: str = "production") -> tuple[subprocess.Popen, str]:
+def start_service(uri: str, port: int, replicas: str = "1", alias: str = "production",
+                  src: Path = REPO) -> tuple[subprocess.Popen, str]:
+    """``garment serve`` of the source tree ``src`` (this checkout, or a baseline's) on ``port``."""
     tmp = tempfile.mkdtemp(prefix="gbench", dir="/tmp")
-    env = {**os.environ, "TMPDIR": tmp, "RAY_TMPDIR": tmp, "RAY_USAGE_STATS_ENABLED": "0", "PYTHONPATH": str(REPO)}
+    env = {**os.environ, "TMPDIR": tmp, "RAY_TMPDIR": tmp, "RAY_USAGE_STATS_ENABLED": "0", "PYTHONPATH": str(src)}
     env.pop("RAY_ADDRESS", None)
     proc = subprocess.Popen([sys.executable, "-m", "garment_ops.cli", "serve", "--mlflow-uri", uri, "--port", str(port),
-                             "--replicas", replicas, "--alias", alias],
+                             "--replicas", replicas, "--alias", alias], cwd=str(src),
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     url = f"http://127.0.0.1:{port}/"
     t0 = time.monotonic()
@@ -184,9 +190,11 @@ def main(argv=None) -> int:
     p.add_argument("--store", default=str(DEFAULT_STORE), help="drapes to draw the sketch uploads from")
     p.add_argument("--clients", default="1,8", help="comma-separated client counts")
     p.add_argument("--seconds", type=float, default=15.0)
-    p.add_argument("--endpoints", default="drape,sketch,body,interpolate")
+    p.add_argument("--endpoints", default="drape,sketch,body,interpolate", help="comma-separated, of drape, drape-newbody, sketch, body, interpolate")
     p.add_argument("--alias", default="production", help="registry alias of the models (with --mlflow-uri)")
     p.add_argument("--budget", action="store_true", help="the time budget of one sketch and one drape query, part by part")
+    p.add_argument("--baseline", metavar="REV", help="also serve git revision REV (port + 1) and run each row on it "
+                   "first, right before this checkout's (needs --mlflow-uri)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--soak", action="store_true", help="the soak instead of the table: mixed traffic, a replica "
                    "kill and a model swap (needs --mlflow-uri sqlite:////...: it serves a copy of that store)")
@@ -195,64 +203,105 @@ def main(argv=None) -> int:
         from bench_soak import soak_from_args
 
         return soak_from_args(a, start_service, sketches, multipart)
-    proc = None
-    if not a.url:
-        if not a.mlflow_uri:
-            p.error("give --url of a running service or --mlflow-uri to start one")
-        proc, a.url = start_service(a.mlflow_uri, a.port, a.replicas, a.alias)
-    url = a.url if a.url.endswith("/") else a.url + "/"
-    try:
-        if a.budget:
-            if not a.mlflow_uri:
-                p.error("--budget loads the models in process too: give --mlflow-uri (and --alias)")
-            return budget(a, url)
-        types = json.loads(urllib.request.urlopen(url + "v1/types", timeout=30).read())["types"][a.type]["params"]
-        rng = random.Random(0)
-        parts = [{"params": {s["name"]: rng.uniform(s["low"], s["high"]) for s in types},
-                  "betas": [rng.uniform(-1, 1) for _ in range(10)]} for _ in range(64)]
-        designs = [json.dumps({"type": a.type, **d}).encode() for d in parts]
-        interp = [json.dumps({"type": a.type, "a": parts[i], "b": parts[i + 1], "steps": 8}).encode()
-                  for i in range(0, 62, 2)]
-        pngs = sketches(a.store, a.type, 32)
-        uploads = [multipart(png) for png in pngs]
-        bodies = [json.dumps({"betas": [rng.uniform(-1, 1) for _ in range(10)]}).encode() for _ in range(8)]
-        make = {
-            "drape": lambda i: ("POST", "/v1/drape", designs[i % len(designs)], "application/json"),
-            "sketch": lambda i: ("POST", f"/v1/sketch?type={a.type}", *uploads[i % len(uploads)]),
-            "body": lambda i: ("POST", "/v1/body", bodies[i % len(bodies)], "application/json"),
-            "interpolate": lambda i: ("POST", "/v1/interpolate", interp[i % len(interp)], "application/json"),
-        }
-        rows = []
-        hog_ms = skimage_hog_ms()
-        head = {"skimage_hog_224_ms": hog_ms}
-        if a.mlflow_uri:
-            svc = local_service(a.mlflow_uri, a.alias, a.type)
-            head["sketch_in_process_cpu_ms"], head["sketch_in_process_wall_ms"] = in_process_sketch_ms(
-                svc, a.type, pngs[:16])
-            svc.close()
-        if not a.json:
-            print(f"one scikit-image HOG of a 224 px sketch: {hog_ms:.2f} ms"
-                  + (f"; one sketch query in process: {head['sketch_in_process_cpu_ms']:.1f} ms CPU "
-                     f"({head['sketch_in_process_wall_ms']:.1f} ms wall)" if "sketch_in_process_cpu_ms" in head else ""),
-                  flush=True)
-        for ep in a.endpoints.split(","):
-            for c in (int(x) for x in a.clients.split(",")):
-                load(url, make[ep], c, min(3.0, a.seconds))  # warm-up
-                r = load(url, make[ep], c, a.seconds)
-                rows.append({"endpoint": f"/v1/{ep}", "clients": c, **r, "p50_in_hog": r["p50_ms"] / hog_ms})
+    if a.baseline and not a.mlflow_uri:
+        p.error("--baseline starts both services: give --mlflow-uri")
+    import contextlib
+
+    import baseline as BL  # beside this file: the script's folder is on sys.path
+
+    procs = []
+    with contextlib.ExitStack() as stack:
+        base = BL.enter(stack, a.baseline)
+        try:
+            if not a.url:
+                if not a.mlflow_uri:
+                    p.error("give --url of a running service or --mlflow-uri to start one")
+                proc, a.url = start_service(a.mlflow_uri, a.port, a.replicas, a.alias)
+                procs.append(proc)
+            url = a.url if a.url.endswith("/") else a.url + "/"
+            if a.budget:
+                if not a.mlflow_uri:
+                    p.error("--budget loads the models in process too: give --mlflow-uri (and --alias)")
+                return budget(a, url)
+            targets = [("", url)]
+            if base is not None:
+                bproc, burl = start_service(a.mlflow_uri, a.port + 1, a.replicas, a.alias, src=base[0])
+                procs.append(bproc)
+                targets = [(f"base {base[1]}", burl), ("current", url)]
+            return table(a, targets)
+        finally:
+            for proc in procs:
+                os.killpg(proc.pid, signal.SIGTERM)
+            for proc in procs:
+                try:
+                    proc.wait(20)
+                except subprocess.TimeoutExpired:
+                    os.killpg(proc.pid, signal.SIGKILL)
+
+
+def table(a, targets: list[tuple[str, str]]) -> int:
+    """The load table: each endpoint and client count on each service in turn (a baseline's
+    row right before the current one's, so both see the machine alike)."""
+    url = targets[-1][1]
+    types = json.loads(urllib.request.urlopen(url + "v1/types", timeout=30).read())["types"][a.type]["params"]
+    rng = random.Random(0)
+    bodies_seen = [[rng.uniform(-1, 1) for _ in range(10)] for _ in range(BODIES_SEEN)]
+    parts = [{"params": {s["name"]: rng.uniform(s["low"], s["high"]) for s in types},
+              "betas": bodies_seen[i % BODIES_SEEN]} for i in range(64)]
+    designs = [json.dumps({"type": a.type, **d}).encode() for d in parts]
+
+    def new_body(i: int) -> bytes:  # request i: a body no request had before (drape-newbody)
+        r = random.Random(1_000_003 * i + 7)
+        return json.dumps({"type": a.type, "params": parts[i % 64]["params"],
+                           "betas": [r.uniform(-1, 1) for _ in range(10)]}).encode()
+
+    interp = [json.dumps({"type": a.type, "a": parts[i], "b": parts[i + 1], "steps": 8}).encode()
+              for i in range(0, 62, 2)]
+    pngs = sketches(a.store, a.type, 32)
+    uploads = [multipart(png) for png in pngs]
+    bodies = [json.dumps({"betas": [rng.uniform(-1, 1) for _ in range(10)]}).encode() for _ in range(8)]
+    make = {
+        "drape": lambda i: ("POST", "/v1/drape", designs[i % len(designs)], "application/json"),
+        "drape-newbody": lambda i: ("POST", "/v1/drape", new_body(i), "application/json"),
+        "sketch": lambda i: ("POST", f"/v1/sketch?type={a.type}", *uploads[i % len(uploads)]),
+        "body": lambda i: ("POST", "/v1/body", bodies[i % len(bodies)], "application/json"),
+        "interpolate": lambda i: ("POST", "/v1/interpolate", interp[i % len(interp)], "application/json"),
+    }
+    path = {"drape-newbody": "drape (new body)"}
+    for ep in a.endpoints.split(","):
+        if ep not in make:
+            raise SystemExit(f"--endpoints: no endpoint {ep!r} (one of {', '.join(make)})")
+    rows = []
+    hog_ms = skimage_hog_ms()
+    head = {"skimage_hog_224_ms": hog_ms}
+    if a.mlflow_uri:
+        svc = local_service(a.mlflow_uri, a.alias, a.type)
+        head["sketch_in_process_cpu_ms"], head["sketch_in_process_wall_ms"] = in_process_sketch_ms(
+            svc, a.type, pngs[:16])
+        svc.close()
+    if not a.json:
+        print(f"one scikit-image HOG of a 224 px sketch: {hog_ms:.2f} ms"
+              + (f"; one sketch query in process: {head['sketch_in_process_cpu_ms']:.1f} ms CPU "
+                 f"({head['sketch_in_process_wall_ms']:.1f} ms wall)" if "sketch_in_process_cpu_ms" in head else ""),
+              flush=True)
+    for ep in a.endpoints.split(","):
+        for c in (int(x) for x in a.clients.split(",")):
+            ref = None
+            for label, u in targets:
+                load(u, make[ep], c, min(3.0, a.seconds))  # warm-up
+                r = load(u, make[ep], c, a.seconds)
+                rows.append({"endpoint": f"/v1/{path.get(ep, ep)}", "service": label, "clients": c, **r,
+                             "p50_in_hog": r["p50_ms"] / hog_ms})
                 if not a.json:
-                    print(f"{rows[-1]['endpoint']:<16} {c:>3} clients  {r['requests']:>6} requests  {r['rps']:7.1f} req/s  "
-                          f"p50 {r['p50_ms']:7.1f} ms ({r['p50_ms'] / hog_ms:4.1f} HOG)  p99 {r['p99_ms']:7.1f} ms  "
-                          f"errors {r['errors']}" + (f" {r['error_kinds']}" if r["errors"] else ""), flush=True)
-        if a.json:
-            print(json.dumps({"url": url, "seconds": a.seconds, **head, "rows": rows}, indent=1))
-    finally:
-        if proc is not None:
-            os.killpg(proc.pid, signal.SIGTERM)
-            try:
-                proc.wait(20)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
+                    vs = "" if ref is None else (f"  x{r['p50_ms'] / ref['p50_ms']:.2f} p50, "
+                                                 f"x{r['rps'] / max(ref['rps'], 1e-9):.2f} req/s")
+                    print(f"{rows[-1]['endpoint']:<24} {label:<14} {c:>3} clients  {r['requests']:>6} requests  "
+                          f"{r['rps']:7.1f} req/s  p50 {r['p50_ms']:7.1f} ms ({r['p50_ms'] / hog_ms:4.1f} HOG)  "
+                          f"p99 {r['p99_ms']:7.1f} ms  errors {r['errors']}" + (f" {r['error_kinds']}" if r["errors"] else "")
+                          + vs, flush=True)
+                ref = ref or r
+    if a.json:
+        print(json.dumps({"url": url, "seconds": a.seconds, **head, "rows": rows}, indent=1))
     return 0
 
 
@@ -312,4 +361,6 @@ def _design_args(raw: bytes) -> dict:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from baseline import run_main
+
+    sys.exit(run_main(main))

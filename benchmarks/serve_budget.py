@@ -103,11 +103,15 @@ def _parse_multipart(body: bytes, ctype: str) -> bytes:
 
 
 def sequential_p50(url: str, reqs: list, n: int) -> float:
-    """Median ms of ``n`` requests sent one after another on one keep-alive connection."""
+    """Median ms of ``n`` requests sent one after another on one keep-alive connection,
+    after each request of ``reqs`` once unmeasured: the service then holds what the
+    in-process figures had already built (a drape's body surface, cached per body shape),
+    so the difference is HTTP and the hop, not a cache miss on the other side."""
     u = urllib.parse.urlparse(url)
     conn = http.client.HTTPConnection(u.hostname, u.port, timeout=60)
     lat = []
-    for i in range(n + 3):
+    warm = len(reqs)
+    for i in range(n + warm):
         method, path, body, ctype = reqs[i % len(reqs)]
         t0 = time.perf_counter()
         conn.request(method, path, body=body, headers={"Content-Type": ctype})
@@ -115,7 +119,7 @@ def sequential_p50(url: str, reqs: list, n: int) -> float:
         r.read()
         if r.status != 200:
             raise SystemExit(f"{path}: HTTP {r.status}")
-        if i >= 3:  # the first ones warm the connection and the replica
+        if i >= warm:
             lat.append(1e3 * (time.perf_counter() - t0))
     conn.close()
     return float(np.median(lat))

@@ -196,12 +196,16 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None, sketch_in
     Format = Query("json", pattern="^(json|glb)$", description="json, or glb for binary glTF of the mesh")
     glb_doc = {"200": {"content": {"application/json": {}, MEDIA_GLB: {}}, "description": "the design and its mesh"}}
 
+    # Handlers that answer in a few ms of CPU are ``async def``: FastAPI runs them on the
+    # event loop. A plain ``def`` goes to a worker thread and back (anyio), which costs
+    # ~3-4 ms of CPU per request on a busy 2-core machine; the slow ones (the sketch's
+    # networks, interpolate, retarget, pattern, simulate) keep their threads.
     @app.get("/healthz", tags=["ops"])
-    def healthz():
+    async def healthz():
         return {"status": "ok"}
 
     @app.get("/readyz", tags=["ops"])
-    def readyz():
+    async def readyz():
         r = {**service.ready(), "replica_pid": os.getpid()}  # which process answers (the fault tests kill it)
         return r if r["ready"] else JSONResponse(r, status_code=503)
 
@@ -243,7 +247,7 @@ def make_app(service: DesignService, ui_dir: str | Path | None = None, sketch_in
         return FastJSON(service.silhouette(b, type))
 
     @app.post("/v1/drape", tags=["design"], responses=glb_doc)
-    def drape(req: DesignIn, format: str = Format):
+    async def drape(req: DesignIn, format: str = Format):  # ~3 ms of CPU on a body seen before: on the loop
         out, m = service.drape(req.type, req.params, req.material, req.betas)
         return mesh_response(out, m, format)
 

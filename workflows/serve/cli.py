@@ -88,12 +88,13 @@ def serve_from_args(args: argparse.Namespace, *, ready=None, end_process: bool =
 
     from .deployment import build_app
     from .jobs import JOBS_ACTOR, JOBS_NAMESPACE
-    from .proxy import IMPORT_PATH
+    from .proxy import NODE_ENV
 
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     address = args.address or os.environ.get("RAY_ADDRESS")
-    if not address:  # the local Ray's proxy answers a request its replica died under with a 503 saying so
-        os.environ.setdefault("RAY_SERVE_HTTP_PROXY_CALLBACK_IMPORT_PATH", IMPORT_PATH)
+    if not address:  # the local Ray's proxy: a 503 for a request whose replica died, gRPC to the replica
+        for k, v in NODE_ENV.items():
+            os.environ.setdefault(k, v)
     init = {"address": address} if address else {"num_cpus": args.num_cpus, "include_dashboard": False}
     ray.init(**init, log_to_driver=False, configure_logging=False)
     stopped = False
