@@ -289,14 +289,15 @@ def table(a, targets: list[tuple[str, str]]) -> int:
             ref = None
             for label, u in targets:
                 load(u, make[ep], c, min(3.0, a.seconds))  # warm-up
+                hog = skimage_hog_ms(10)  # the unit of this row, timed right before it (the machine's speed drifts)
                 r = load(u, make[ep], c, a.seconds)
                 rows.append({"endpoint": f"/v1/{path.get(ep, ep)}", "service": label, "clients": c, **r,
-                             "p50_in_hog": r["p50_ms"] / hog_ms})
+                             "hog_ms": hog, "p50_in_hog": r["p50_ms"] / hog})
                 if not a.json:
                     vs = "" if ref is None else (f"  x{r['p50_ms'] / ref['p50_ms']:.2f} p50, "
                                                  f"x{r['rps'] / max(ref['rps'], 1e-9):.2f} req/s")
                     print(f"{rows[-1]['endpoint']:<24} {label:<14} {c:>3} clients  {r['requests']:>6} requests  "
-                          f"{r['rps']:7.1f} req/s  p50 {r['p50_ms']:7.1f} ms ({r['p50_ms'] / hog_ms:4.1f} HOG)  "
+                          f"{r['rps']:7.1f} req/s  p50 {r['p50_ms']:7.1f} ms ({r['p50_ms'] / hog:4.1f} HOG of {hog:4.1f} ms)  "
                           f"p99 {r['p99_ms']:7.1f} ms  errors {r['errors']}" + (f" {r['error_kinds']}" if r["errors"] else "")
                           + vs, flush=True)
                 ref = ref or r

@@ -173,3 +173,22 @@ def test_a_bad_admin_token_is_one_line(serve_registry, tmp_path):
                         "--port", str(free_port()), "--admin-token", "short"],
                        capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert r.returncode == 2 and "admin_token" in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_every_node_of_the_rayservice_gets_the_proxy_settings():
+    """What garment serve sets for its local Ray (the 503 middleware, gRPC to the replica) is
+    set on every Ray container of the cluster manifest too: a node without it serves bare 500s."""
+    from pathlib import Path
+
+    import yaml
+
+    from workflows.serve.proxy import NODE_ENV
+
+    root = Path(__file__).resolve().parents[1]
+    spec = yaml.safe_load((root / "cluster" / "kuberay" / "rayservice.yaml").read_text())["spec"]["rayClusterConfig"]
+    groups = [spec["headGroupSpec"], *spec["workerGroupSpecs"]]
+    containers = [c for g in groups for c in g["template"]["spec"]["containers"]]
+    assert len(containers) >= 2
+    for c in containers:
+        env = {e["name"]: e.get("value") for e in c.get("env", [])}
+        assert {k: env.get(k) for k in NODE_ENV} == NODE_ENV, c["name"]

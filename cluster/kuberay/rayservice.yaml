@@ -38,8 +38,10 @@ spec:
           containers:
             - name: ray-head
               image: ghcr.io/garment-ops/garment-ops:0.1.0
-              env:  # a request whose replica died gets a 503 saying so (workflows/serve/proxy.py)
+              env:  # workflows/serve/proxy.py NODE_ENV: a request whose replica died gets a 503 saying so;
+                    # the proxy reaches the replicas over gRPC (less CPU per request than an actor call)
                 - {name: RAY_SERVE_HTTP_PROXY_CALLBACK_IMPORT_PATH, value: "workflows.serve.proxy:middlewares"}
+                - {name: RAY_SERVE_PROXY_USE_GRPC, value: "1"}
               ports:
                 - {containerPort: 8000, name: serve}
                 - {containerPort: 8265, name: dashboard}
@@ -60,6 +62,7 @@ spec:
                 image: ghcr.io/garment-ops/garment-ops:0.1.0
                 env:
                   - {name: RAY_SERVE_HTTP_PROXY_CALLBACK_IMPORT_PATH, value: "workflows.serve.proxy:middlewares"}
+                  - {name: RAY_SERVE_PROXY_USE_GRPC, value: "1"}
                 resources:
                   requests: {cpu: "4", memory: 8Gi}
                   limits: {cpu: "4", memory: 8Gi}
