@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import http.client
 import io
+import itertools
 import json
 import os
 import random
@@ -38,6 +39,8 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_STORE = REPO.parent / "shared" / "datasets" / "train-v1.zarr"
+ROUNDS = 5
+"""With --baseline, each row's seconds are cut into this many turns of each service."""
 BODIES_SEEN = 8
 """The drape load's designs stand on this many bodies (a designer varies the garment on a few
 bodies): each body's collision surface is built once (garment_ops.learn.contact caches 32).
@@ -106,6 +109,11 @@ def load(url: str, make_request, clients: int, seconds: float) -> dict:
     for t in threads:
         t.join()
     wall = time.perf_counter() - t0
+    return {**summary(lat, errors, wall), "_raw": (lat, errors, wall)}
+
+
+def summary(lat: list, errors: list, wall: float) -> dict:
+    """Requests/s, p50 / p99 ms and errors of latencies ``lat`` (s) over ``wall`` s."""
     a = np.array(lat) * 1000 if lat else np.array([np.nan])
     return {"requests": len(lat) + len(errors), "rps": len(lat) / wall, "p50_ms": float(np.percentile(a, 50)),
             "p99_ms": float(np.percentile(a, 99)), "errors": len(errors), "error_kinds": sorted(set(errors))[:5]}
@@ -250,8 +258,10 @@ def table(a, targets: list[tuple[str, str]]) -> int:
               "betas": bodies_seen[i % BODIES_SEEN]} for i in range(64)]
     designs = [json.dumps({"type": a.type, **d}).encode() for d in parts]
 
-    def new_body(i: int) -> bytes:  # request i: a body no request had before (drape-newbody)
-        r = random.Random(1_000_003 * i + 7)
+    fresh = itertools.count()
+
+    def new_body(i: int) -> bytes:  # a body no request had before (drape-newbody), whichever service
+        r = random.Random(1_000_003 * next(fresh) + 7)
         return json.dumps({"type": a.type, "params": parts[i % 64]["params"],
                            "betas": [r.uniform(-1, 1) for _ in range(10)]}).encode()
 
@@ -289,8 +299,19 @@ def table(a, targets: list[tuple[str, str]]) -> int:
             ref = None
             for label, u in targets:
                 load(u, make[ep], c, min(3.0, a.seconds))  # warm-up
-                hog = skimage_hog_ms(10)  # the unit of this row, timed right before it (the machine's speed drifts)
-                r = load(u, make[ep], c, a.seconds)
+            # the services take turns in ROUNDS slices of the row's time, so that the machine's
+            # speed, which drifts by 2x within a minute here, weighs on each alike
+            raw = {label: ([], [], 0.0) for label, _ in targets}
+            hogs = []
+            rounds = ROUNDS if len(targets) > 1 else 1
+            for _ in range(rounds):
+                hogs.append(skimage_hog_ms(10))  # the unit of the row, timed within it
+                for label, u in targets:
+                    lat, errs, w = load(u, make[ep], c, a.seconds / rounds)["_raw"]
+                    raw[label] = (raw[label][0] + lat, raw[label][1] + errs, raw[label][2] + w)
+            hog = float(np.median(hogs))
+            for label, u in targets:
+                r = summary(*raw[label])
                 rows.append({"endpoint": f"/v1/{path.get(ep, ep)}", "service": label, "clients": c, **r,
                              "hog_ms": hog, "p50_in_hog": r["p50_ms"] / hog})
                 if not a.json:
