@@ -4,6 +4,12 @@ endpoint; requests/s, p50 / p99 latency and errors.
     .venv/bin/python benchmarks/bench_serve.py --url http://127.0.0.1:8000/            # a running service
     .venv/bin/python benchmarks/bench_serve.py --mlflow-uri sqlite:////abs/mlflow.db   # starts garment serve
     .venv/bin/python benchmarks/bench_serve.py --mlflow-uri ... --alias candidate --budget  # the time budget
+    .venv/bin/python benchmarks/bench_serve.py --mlflow-uri ... --baseline main  # REV's service beside this one's
+
+``drape`` designs stand on 8 bodies seen again and again (the body's collision surface is
+built once per body); ``drape-newbody`` sends a new body each time (~15 ms of CPU more: the
+body and its surface). With ``--baseline REV`` both services are up and take turns within
+each row, and each row prints its ratios current / baseline.
 
 Sketch uploads are distinct drawings (the store's drapes drawn at 512 px, as a canvas would
 send them), so nothing is answered from a cache. With ``--mlflow-uri`` the same models are
