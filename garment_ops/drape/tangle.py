@@ -154,9 +154,13 @@ class GatedUntangling(_BroadPhasePerFrame):
         self._since = self.every  # the first frame tests
         self.on = False  # untangling this frame
         self.released = False  # untangling stopped once after clean tests
-        self.latched = False  # on for good: no more tests in this model
         self._clean = 0
         self._decided = False
+
+    @property
+    def latched(self) -> bool:
+        """On for good: no more tests in this model (crossed after the release, or no release)."""
+        return self.on and (self.released or self.release == 0)
 
     def restart(self) -> None:
         """A phase begins (new material, new time step): test on the next frame."""
@@ -184,7 +188,6 @@ class GatedUntangling(_BroadPhasePerFrame):
             self._since = 0
             if not self.on and n > 0:
                 self.on, self._clean = True, 0
-                self.latched = self.released or self.release == 0
             elif self.on:
                 self._clean = 0 if n > 0 else self._clean + 1
                 if self._clean >= self.release:
