@@ -259,3 +259,19 @@ def test_a_read_only_store_folder_is_left_alone(tmp_path, monkeypatch):
         assert T.resolve_uri(None, str(shared / "data.zarr")) == f"sqlite:///{(work / 'out').resolve() / 'mlflow.db'}"
     finally:
         shared.chmod(0o755)
+
+
+def test_the_embedded_dashboard_port_is_free_and_outside_the_ephemeral_range():
+    """The port chosen for the embedded Ray's dashboard cannot be taken by the sockets that
+    other processes bind to 0 while Ray starts (CI lost a training run to that race)."""
+    import socket
+
+    from workflows.train import _RAY_WORKER_PORTS, _dashboard_port, _ephemeral_ports
+
+    eph = _ephemeral_ports()
+    assert eph.start > 20000  # Linux's default 32768-60999, or what this machine set
+    ports = [_dashboard_port() for _ in range(20)]
+    for p in ports:
+        assert p not in eph and p not in _RAY_WORKER_PORTS, p
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", p))  # free when returned
