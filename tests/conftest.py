@@ -7,7 +7,6 @@ import contextlib
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -56,10 +55,17 @@ def ctrl_c_default() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+_HANDED_OUT: set[int] = set()
+
+
 def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    """A free loopback port that sockets bound to 0 elsewhere cannot take before it is used,
+    and not one this process was given before (a head's ports are chosen together)."""
+    from workflows.ports import free_loopback_port
+
+    port = free_loopback_port(_HANDED_OUT)
+    _HANDED_OUT.add(port)
+    return port
 
 
 def write_synthetic_store(url: str, counts: dict, *, seed: int = 3, test_fraction: float = 0.2, failed_every: int = 0,

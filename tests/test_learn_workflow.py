@@ -266,12 +266,12 @@ def test_the_embedded_dashboard_port_is_free_and_outside_the_ephemeral_range():
     other processes bind to 0 while Ray starts (CI lost a training run to that race)."""
     import socket
 
-    from workflows.train import _RAY_WORKER_PORTS, _dashboard_port, _ephemeral_ports
+    from workflows.ports import RAY_WORKER_PORTS, ephemeral_ports, free_loopback_port
 
-    eph = _ephemeral_ports()
+    eph = ephemeral_ports()
     assert eph.start > 20000  # Linux's default 32768-60999, or what this machine set
-    ports = [_dashboard_port() for _ in range(20)]
+    ports = [free_loopback_port() for _ in range(20)]
     for p in ports:
-        assert p not in eph and p not in _RAY_WORKER_PORTS, p
+        assert p not in eph and p not in RAY_WORKER_PORTS, p
         with socket.socket() as s:
             s.bind(("127.0.0.1", p))  # free when returned

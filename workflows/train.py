@@ -40,6 +40,7 @@ from garment_ops.errors import GarmentError
 from garment_ops.learn.config import TrainConfig, load_config
 
 from . import tracking as T
+from .ports import free_loopback_port
 
 log = logging.getLogger("garment.train")
 
@@ -246,7 +247,7 @@ def _init_ray(address: str | None, workers: int) -> bool:
     # its dashboard on a free loopback port, and the workers are told where it is.
     taken: set[int] = set()
     for attempt in range(3):
-        port = _dashboard_port(taken)
+        port = free_loopback_port(taken)
         try:
             ray.init(address="local", num_cpus=max(workers, os.cpu_count() or 1), include_dashboard=True,
                      dashboard_host="127.0.0.1", dashboard_port=port, log_to_driver=True,
@@ -258,50 +259,6 @@ def _init_ray(address: str | None, workers: int) -> bool:
             taken.add(port)
             ray.shutdown()
     return True
-
-
-# Ray's workers take ports 10002-19999 unless told otherwise (``--min/max-worker-port``).
-_RAY_WORKER_PORTS = range(10002, 20000)
-
-
-def _ephemeral_ports() -> range:
-    """The kernel's range for ports bound to 0 (Linux: /proc/sys/net/ipv4/ip_local_port_range)."""
-    try:
-        lo, hi = (int(v) for v in Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split())
-        return range(lo, hi + 1)
-    except (OSError, ValueError):
-        return range(32768, 61000)
-
-
-def _dashboard_port(taken: set[int] | None = None) -> int:
-    """A free loopback port for the embedded Ray's dashboard, outside the kernel's ephemeral range.
-
-    A port found by binding to 0 comes from the range every other socket on the machine draws
-    from, and Ray binds the dashboard's port only later: on a busy machine (parallel tests, each
-    starting Ray with dozens of gRPC connections) another socket took it in between. Below the
-    ephemeral range and above Ray's worker ports, only processes that choose a port on purpose
-    compete. Falls back to a port bound to 0 where that window does not exist.
-    """
-    import random
-    import socket
-
-    eph = _ephemeral_ports()
-    lo = _RAY_WORKER_PORTS.stop
-    rng = random.Random(os.getpid() ^ time.time_ns())
-    if eph.start - lo >= 1000:
-        for _ in range(64):
-            port = rng.randrange(lo, eph.start)
-            if port in (taken or ()):
-                continue
-            with socket.socket() as s:
-                try:
-                    s.bind(("127.0.0.1", port))
-                except OSError:
-                    continue
-            return port
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _identity_hash(cfg: TrainConfig, ident: dict, garment_type: str) -> str:

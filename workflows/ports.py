@@ -1,0 +1,51 @@
+"""Loopback ports for servers started by our commands and tests."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+# Ray's workers take ports 10002-19999 unless told otherwise (``--min/max-worker-port``).
+RAY_WORKER_PORTS = range(10002, 20000)
+
+
+def ephemeral_ports() -> range:
+    """The kernel's range for ports bound to 0 (Linux: /proc/sys/net/ipv4/ip_local_port_range)."""
+    try:
+        lo, hi = (int(v) for v in Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split())
+        return range(lo, hi + 1)
+    except (OSError, ValueError):
+        return range(32768, 61000)
+
+
+def free_loopback_port(taken: set[int] | None = None) -> int:
+    """A free loopback port outside the kernel's ephemeral range, for a server that binds it later.
+
+    A port found by binding to 0 comes from the range every other socket on the machine draws
+    from, and a server told to use it (Ray's dashboard, a Ray head, Serve's proxy) binds it only
+    later: on a busy machine (parallel tests, each starting Ray with dozens of gRPC connections)
+    another socket took it in between. Below the ephemeral range and above Ray's worker ports,
+    only processes that choose a port on purpose compete. Falls back to a port bound to 0 where
+    that window does not exist. ``taken``: ports not to return.
+    """
+    import random
+    import socket
+
+    eph = ephemeral_ports()
+    lo = RAY_WORKER_PORTS.stop
+    rng = random.Random(os.getpid() ^ time.time_ns())
+    if eph.start - lo >= 1000:
+        for _ in range(64):
+            port = rng.randrange(lo, eph.start)
+            if port in (taken or ()):
+                continue
+            with socket.socket() as s:
+                try:
+                    s.bind(("127.0.0.1", port))
+                except OSError:
+                    continue
+            return port
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
