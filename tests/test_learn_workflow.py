@@ -266,12 +266,12 @@ def test_the_embedded_dashboard_port_is_free_and_outside_the_ephemeral_range():
     other processes bind to 0 while Ray starts (CI lost a training run to that race)."""
     import socket
 
-    from workflows.ports import RAY_WORKER_PORTS, ephemeral_ports, free_loopback_port
+    from workflows.ports import CHOSEN_PORTS, ephemeral_ports, free_loopback_port
 
     eph = ephemeral_ports()
     assert eph.start > 20000  # Linux's default 32768-60999, or what this machine set
     ports = [free_loopback_port() for _ in range(20)]
     for p in ports:
-        assert p not in eph and p not in RAY_WORKER_PORTS, p
+        assert p not in eph and p in CHOSEN_PORTS, p
         with socket.socket() as s:
             s.bind(("127.0.0.1", p))  # free when returned

@@ -6,8 +6,10 @@ import os
 import time
 from pathlib import Path
 
-# Ray's workers take ports 10002-19999 unless told otherwise (``--min/max-worker-port``).
+# Ray's workers take ports 10002-19999 unless told otherwise (``--min/max-worker-port``), and
+# Serve's direct ingress, where enabled, 30000-32500 (RAY_SERVE_DIRECT_INGRESS_MIN/MAX_*_PORT).
 RAY_WORKER_PORTS = range(10002, 20000)
+CHOSEN_PORTS = range(20000, 30000)
 
 
 def ephemeral_ports() -> range:
@@ -25,19 +27,19 @@ def free_loopback_port(taken: set[int] | None = None) -> int:
     A port found by binding to 0 comes from the range every other socket on the machine draws
     from, and a server told to use it (Ray's dashboard, a Ray head, Serve's proxy) binds it only
     later: on a busy machine (parallel tests, each starting Ray with dozens of gRPC connections)
-    another socket took it in between. Below the ephemeral range and above Ray's worker ports,
-    only processes that choose a port on purpose compete. Falls back to a port bound to 0 where
-    that window does not exist. ``taken``: ports not to return.
+    another socket took it in between. In ``CHOSEN_PORTS`` (between Ray's worker ports and Serve's
+    direct-ingress ports, below the ephemeral range) only processes that choose a port on purpose
+    compete. Falls back to a port bound to 0 where that window does not exist. ``taken``: ports not to return.
     """
     import random
     import socket
 
     eph = ephemeral_ports()
-    lo = RAY_WORKER_PORTS.stop
+    window = range(CHOSEN_PORTS.start, min(CHOSEN_PORTS.stop, eph.start))
     rng = random.Random(os.getpid() ^ time.time_ns())
-    if eph.start - lo >= 1000:
+    if len(window) >= 1000:
         for _ in range(64):
-            port = rng.randrange(lo, eph.start)
+            port = rng.randrange(window.start, window.stop)
             if port in (taken or ()):
                 continue
             with socket.socket() as s:
