@@ -120,21 +120,23 @@ def test_sigterm_drains_exits_0_with_one_line_and_leaves_nothing(serve_registry)
         res = {}
 
         def slow():
-            body = {"type": "skirt", "params": {"length": 0.4}, "betas": MEAN, "targets": [[0.8] + [0.0] * 9] * 8}
-            t0 = time.monotonic()
+            targets = [[0.8, 0.1 * i - 0.35] + [0.0] * 8 for i in range(8)]  # 8 bodies: the most one call takes
+            body = {"type": "skirt", "params": {"length": 0.4}, "betas": MEAN, "targets": targets}
             res["status"], res["out"], _ = call(url, "v1/retarget", body, timeout=120)
-            res["seconds"] = time.monotonic() - t0
+            res["done"] = time.monotonic()
 
         th = threading.Thread(target=slow)
         th.start()
-        time.sleep(0.5)
+        # a retargeting to 8 new bodies takes ~0.5 s on a quiet machine (more on a busy one); the
+        # request reaches the replica within milliseconds
+        time.sleep(0.15)
         t_term = time.monotonic()
         proc.send_signal(signal.SIGTERM)  # to the command, as systemd and Kubernetes do
         code = proc.wait(120)
         stopped_in = time.monotonic() - t_term
         th.join(120)
         assert code == 0, open(log).read()[-3000:]
-        assert res["seconds"] > 0.5, "the request was not in flight at the SIGTERM"
+        assert res["done"] > t_term, "the request was answered before the SIGTERM: it tested no drain"
         assert res["status"] == 200 and len(res["out"]["results"]) == 8, res.get("out")
         text = open(log).read()
         assert "is up at" in text, text[-3000:]
