@@ -21,6 +21,12 @@
 # (time_budget_s 60, retry_gentler) can move the figure; re-run the command with --samples 20
 # before a long build.
 #
+# Built for real (2026-12-22, main 8c5f122, `garment dataset build --config configs/shared.yaml
+# --workers 2`, nothing else running): 5,521 of 6,000 samples in 6,333 s wall, 52.3 samples/min
+# (50-59/min throughout), stopped there with SIGTERM and resumable: the whole config at that rate
+# is 1.91 h on 2 cores. ok so far: shirt 1,740 (100 failed: not_static 46, overstretched 45,
+# penetration 9), skirt 1,805 (35 failed: slid_off 34, not_static 1), kimono 1,841 (0 failed).
+#
 # batch_size (garments per Newton model, issue 20 item 3) is not set: batching was built and
 # measured on the branch gbatch but is not merged (see issue 20's note).
 name: shared
