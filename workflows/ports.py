@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import random
+import socket
 import time
 from pathlib import Path
 
@@ -31,9 +33,6 @@ def free_loopback_port(taken: set[int] | None = None) -> int:
     direct-ingress ports, below the ephemeral range) only processes that choose a port on purpose
     compete. Falls back to a port bound to 0 where that window does not exist. ``taken``: ports not to return.
     """
-    import random
-    import socket
-
     eph = ephemeral_ports()
     window = range(CHOSEN_PORTS.start, min(CHOSEN_PORTS.stop, eph.start))
     rng = random.Random(os.getpid() ^ time.time_ns())

@@ -245,20 +245,19 @@ def _init_ray(address: str | None, workers: int) -> bool:
     # with another Ray on the machine (a second user, parallel tests) its address lookup fails
     # with "Found multiple active Ray instances" and a traceback. So the embedded Ray gets
     # its dashboard on a free loopback port, and the workers are told where it is.
-    taken: set[int] = set()
-    for attempt in range(3):
+    taken: set[int] = set()  # ports another process bound between our check and Ray's (two retries)
+    while True:
         port = free_loopback_port(taken)
         try:
             ray.init(address="local", num_cpus=max(workers, os.cpu_count() or 1), include_dashboard=True,
                      dashboard_host="127.0.0.1", dashboard_port=port, log_to_driver=True,
                      runtime_env={"env_vars": {"RAY_API_SERVER_ADDRESS": f"http://127.0.0.1:{port}"}})
             return True
-        except ValueError as exc:  # another process bound the port between our check and Ray's
-            if "already occupied" not in str(exc) or attempt == 2:
+        except ValueError as exc:
+            if "already occupied" not in str(exc) or len(taken) == 2:
                 raise
             taken.add(port)
             ray.shutdown()
-    return True
 
 
 def _identity_hash(cfg: TrainConfig, ident: dict, garment_type: str) -> str:
